@@ -1,0 +1,301 @@
+"""Expression graph to numba kernels, generated as source, compiled once, cached on disk.
+
+The paper's system was interpretative (Sect. 3.2); here each surface's three formulas and
+their tangents (:mod:`core.autodiff`) become two specialised numba functions:
+
+``point(u, v, p) -> (x, x_u, x_v, y, y_u, y_v, z, z_u, z_v)``
+    real arithmetic, for Newton's iteration (Sect. 4);
+``interval(u_lo, u_hi, v_lo, v_hi, p) -> (X, X_u, X_v, Y, …, Z_v as 18 bounds, flag)``
+    outward-rounded interval arithmetic (:mod:`core.interval`) over a box U×V, giving the
+    intervals of Eq. (2.2) for the enclosures of Sect. 2.  ``flag`` is 1.0 when some point
+    of the box lies outside an operation's domain or on a discontinuity
+    (:data:`core.ops.DOMAIN`): the bounds still enclose every defined value, but the mean
+    value form (2.7) is not proven there.
+
+``p`` is the array of parameter values, so changing a parameter never recompiles.  Both
+functions have fixed signatures (:data:`POINT_SIG`, :data:`INTERVAL_SIG`), so the tree
+builder and the tracer, compiled once, take them as first-class function arguments
+(:data:`POINT_FN`, :data:`INTERVAL_FN`) for any surface, and the numba cache of those
+callers stays valid across surfaces.
+
+The generated module lives in the kernel cache (:func:`cache_dir`) under a name made from
+the hash of its text.  numba's on-disk cache (``cache=True``) keeps its machine code, so a
+second process only loads it.  The text includes a fingerprint of the interval modules it
+calls, so editing those invalidates the cache (numba itself only watches the file it
+compiles).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numba
+import numpy as np
+from numba import types
+
+from core import ops
+from core.autodiff import tangents
+from core.expr import Graph
+
+#: Signature of the point kernel (value and both tangents of x, y, z).
+POINT_SIG = types.UniTuple(types.float64, 9)(types.float64, types.float64, types.float64[::1])
+#: Signature of the interval kernel (18 bounds and the domain flag).
+INTERVAL_SIG = types.UniTuple(types.float64, 19)(
+    types.float64, types.float64, types.float64, types.float64, types.float64[::1])
+#: First-class function types, for kernels that take a surface as an argument.
+POINT_FN = types.FunctionType(POINT_SIG)
+INTERVAL_FN = types.FunctionType(INTERVAL_SIG)
+
+#: Bump when the shape of the generated code changes.
+FORMAT_VERSION = 1
+
+_FINGERPRINT_FILES = ("rounding.py", "interval.py", "interval_elementary.py", "ops.py",
+                      "codegen.py")
+_lock = threading.Lock()
+_loaded: dict[str, Kernels] = {}
+
+
+def cache_dir() -> Path:
+    """Where generated kernels and numba's machine code are kept.
+
+    ``$PARATRACE_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/paratrace`` (``~/.cache``).
+    """
+    env = os.environ.get("PARATRACE_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "paratrace"
+
+
+def _fingerprint() -> str:
+    here = Path(__file__).parent
+    h = hashlib.sha256(f"{FORMAT_VERSION} numba {numba.__version__} "
+                       f"{sys.version_info[:2]}".encode())
+    for name in _FINGERPRINT_FILES:
+        path = here / name
+        if path.exists():
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+@dataclass
+class Kernels:
+    """The compiled kernels of one surface.
+
+    Attributes
+    ----------
+    point, interval : numba dispatcher
+        See the module docstring; pass them to other numba functions as ``POINT_FN`` /
+        ``INTERVAL_FN`` arguments.
+    key : str
+        Hash of the generated source (the cache key).
+    seconds : float
+        Time to generate and compile (or load from the cache) in this process.
+    cached : bool
+        Whether numba loaded both kernels from its disk cache instead of compiling.
+    path : Path
+        The generated module, for the curious.
+    """
+
+    point: object
+    interval: object
+    key: str
+    seconds: float
+    cached: bool
+    path: Path
+
+    def evaluate(self, u, v, params=()):
+        """s, s_u, s_v at the points ``(u, v)`` (arrays of any equal shape).
+
+        Returns
+        -------
+        s, su, sv : ndarray, shape ``u.shape + (3,)``
+        """
+        u, v = np.broadcast_arrays(np.asarray(u, np.float64), np.asarray(v, np.float64))
+        shape = u.shape
+        out = np.empty((u.size, 9))
+        _evaluate_points(self.point, np.ascontiguousarray(u.ravel()),
+                         np.ascontiguousarray(v.ravel()), _params(params), out)
+        out = out.reshape(shape + (3, 3))
+        return out[..., 0], out[..., 1], out[..., 2]
+
+    def enclose(self, u, v, params=()):
+        """Interval enclosures over the box ``u × v`` (each a ``(lo, hi)`` pair).
+
+        Returns
+        -------
+        value, du, dv : ndarray, shape (3, 2)
+            Enclosures of (x, y, z), of their u- and of their v-derivatives.
+        flag : bool
+            True when the mean value form is not proven (see the module docstring).
+        """
+        r = self.interval(float(u[0]), float(u[1]), float(v[0]), float(v[1]),
+                          _params(params))
+        b = np.array(r[:18]).reshape(3, 3, 2)
+        return b[:, 0], b[:, 1], b[:, 2], bool(r[18])
+
+
+def _params(params) -> np.ndarray:
+    p = np.ascontiguousarray(np.asarray(params, dtype=np.float64).ravel())
+    return p if p.size else np.zeros(1)
+
+
+@numba.njit(types.void(POINT_FN, types.float64[::1], types.float64[::1], types.float64[::1],
+                       types.float64[:, ::1]), cache=True, error_model="numpy")
+def _evaluate_points(point, u, v, p, out):
+    for k in range(u.size):
+        r = point(u[k], v[k], p)
+        for j in range(9):
+            out[k, j] = r[j]
+
+
+# -- source generation ------------------------------------------------------------------
+
+def surface_outputs(g: Graph, xyz: list[int]) -> list[int | None]:
+    """The nine outputs ``x, x_u, x_v, y, …, z_v`` of a surface, tangents added to ``g``."""
+    out: list[int | None] = []
+    for node, (du, dv) in zip(xyz, tangents(g, xyz)):
+        out += [node, du, dv]
+    return out
+
+
+def _point_source(g: Graph, outputs: list[int | None]) -> list[str]:
+    lines = ["@njit(POINT_SIG, cache=True, error_model='numpy')", "def point(u, v, p):"]
+    for i in g.reachable(outputs):
+        n = g.nodes[i]
+        if n.op == "u" or n.op == "v":
+            continue
+        if n.op == "const":
+            expr = repr(n.value) if np.isfinite(n.value) else f"math.{n.value!r}".replace(
+                "math.-inf", "-math.inf")
+        elif n.op == "param":
+            expr = f"p[{n.attr}]"
+        elif n.op == "pown":
+            expr = ops.point_pown(_pname(g, n.args[0]), n.attr)
+        else:
+            expr = ops.POINT[n.op].format(*(_pname(g, a) for a in n.args))
+        lines.append(f"    {_pname(g, i)} = {expr}")
+    ret = ", ".join("0.0" if o is None else _pname(g, o) for o in outputs)
+    lines.append(f"    return ({ret})")
+    return lines
+
+
+def _pname(g: Graph, i: int) -> str:
+    op = g.nodes[i].op
+    return op if op in ("u", "v") else f"t{i}"
+
+
+def _iname(g: Graph, i: int) -> tuple[str, str]:
+    op = g.nodes[i].op
+    return (f"{op}_lo", f"{op}_hi") if op in ("u", "v") else (f"l{i}", f"h{i}")
+
+
+def _interval_source(g: Graph, outputs: list[int | None]) -> list[str]:
+    lines = ["@njit(INTERVAL_SIG, cache=True, error_model='numpy')",
+             "def interval(u_lo, u_hi, v_lo, v_hi, p):", "    flag = 0.0"]
+    for i in g.reachable(outputs):
+        n = g.nodes[i]
+        lo, hi = _iname(g, i)
+        if n.op in ("u", "v"):
+            continue
+        if n.op == "const":
+            lines.append(f"    {lo}, {hi} = {_lit(n.lo)}, {_lit(n.hi)}")
+            continue
+        if n.op == "param":
+            lines.append(f"    {lo} = {hi} = p[{n.attr}]")
+            continue
+        args = [b for a in n.args for b in _iname(g, a)]
+        if n.op in ops.WITH_ATTR:
+            args.append(str(n.attr))
+        lines.append(f"    {lo}, {hi} = {ops.INTERVAL[n.op]}({', '.join(args)})")
+        test = ops.DOMAIN.get(n.op)
+        if n.op == "pown" and n.attr < 0:
+            test = ops.DOMAIN_POWN_NEGATIVE
+        if test:
+            names = {"rl": lo, "rh": hi}
+            for k, a in enumerate(n.args):
+                names[f"{k}l"], names[f"{k}h"] = _iname(g, a)
+            lines.append(f"    if {test.format(**names)}:")
+            lines.append("        flag = 1.0")
+    ret = []
+    for o in outputs:
+        ret += ["0.0", "0.0"] if o is None else list(_iname(g, o))
+    lines.append(f"    return ({', '.join(ret)}, flag)")
+    return lines
+
+
+def _lit(x: float) -> str:
+    if x == np.inf:
+        return "math.inf"
+    if x == -np.inf:
+        return "-math.inf"
+    return repr(float(x))
+
+
+def generate_source(g: Graph, outputs: list[int | None], title: str = "") -> str:
+    """The text of the kernel module for the nine ``outputs`` of ``g``."""
+    used = sorted({ops.INTERVAL[g.nodes[i].op] for i in g.reachable(outputs)
+                   if g.nodes[i].op in ops.INTERVAL})
+    head = [
+        "# Generated by paratrace (core/codegen.py); do not edit: it is rebuilt on demand.",
+        f"# surface: {title.encode('ascii', 'replace').decode()[:80]!r}",
+        f"# interval modules: {_fingerprint()}",
+        "import math",
+        "",
+        "from numba import njit",
+        "",
+        "from core.codegen import INTERVAL_SIG, POINT_SIG",
+    ]
+    if used:
+        head.append(f"from core.interval import {', '.join(used)}")
+    body = _point_source(g, outputs) + [""] + _interval_source(g, outputs)
+    return "\n".join(head + ["", ""] + body) + "\n"
+
+
+# -- compiling and caching --------------------------------------------------------------
+
+def compile_kernels(g: Graph, outputs: list[int | None], title: str = "") -> Kernels:
+    """Generate, compile (or load from the disk cache) and return the surface's kernels.
+
+    Examples
+    --------
+    >>> from core.expr import Graph
+    >>> g = Graph()
+    >>> xyz = [g.parse(f) for f in ("u", "v", "u*v")]
+    >>> k = compile_kernels(g, surface_outputs(g, xyz))
+    >>> k.point(2.0, 3.0, np.zeros(1))[6:]
+    (6.0, 3.0, 2.0)
+    """
+    t0 = time.perf_counter()
+    source = generate_source(g, outputs, title)
+    key = hashlib.sha256(source.encode()).hexdigest()[:24]
+    with _lock:
+        if key in _loaded:
+            return _loaded[key]
+        folder = cache_dir() / "kernels"
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f"k_{key}.py"
+        if not path.exists() or path.read_text() != source:
+            fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+            with os.fdopen(fd, "w") as f:
+                f.write(source)
+            os.replace(tmp, path)
+        name = f"paratrace_kernels.k_{key}"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        cached = all(sum(f.stats.cache_hits.values()) > 0
+                     for f in (module.point, module.interval))
+        k = Kernels(module.point, module.interval, key, time.perf_counter() - t0, cached,
+                    path)
+        _loaded[key] = k
+        return k

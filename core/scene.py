@@ -1,0 +1,298 @@
+"""Surface files (TOML): formulas, parameter domain, parameters, helper definitions, camera.
+
+The format is fixed in DESIGN.md ("Surface files").  A surface file is read with
+:mod:`tomllib`, validated field by field, and its formulas are parsed into one shared
+expression graph (:mod:`core.expr`).  Every problem raises :class:`SceneError` (or
+:class:`core.expr.FormulaError`) whose text is one line naming the file and the field.
+
+Examples
+--------
+>>> s = load_surface("cycloid")
+>>> s.name
+'Cycloid surface'
+>>> pts, su, sv = s.evaluate([0.0], [0.0])
+>>> pts[0].tolist()
+[1.0, 1.0, -0.5]
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from core.codegen import Kernels, compile_kernels, surface_outputs
+from core.expr import FormulaError, Graph
+
+#: Folder of the sample surfaces shipped with paratrace.
+SAMPLE_DIR = Path(__file__).resolve().parent.parent / "sample_surfaces"
+
+_SURFACE_KEYS = ("name", "description", "x", "y", "z", "u", "v", "params", "defs", "camera")
+_CAMERA_KEYS = ("position", "look_at", "up", "fov")
+_PARAM_KEYS = ("value", "min", "max")
+
+
+class SceneError(ValueError):
+    """Bad content in a surface or scene file; ``str()`` is one line with file and field."""
+
+    def __init__(self, message: str, *, source: str | None = None, field: str | None = None):
+        self.message, self.source, self.field = message, source, field
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        where = f"field '{self.field}': " if self.field else ""
+        prefix = f"{self.source}: " if self.source else ""
+        return f"{prefix}{where}{self.message}"
+
+
+@dataclass(frozen=True)
+class Param:
+    """A named surface parameter (DESIGN.md ``[params]``), tunable in the GUI."""
+
+    value: float
+    min: float
+    max: float
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A pinhole camera as DESIGN.md fixes it ("Camera"); ``fov`` is vertical, in degrees."""
+
+    position: tuple[float, float, float]
+    look_at: tuple[float, float, float]
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    fov: float = 40.0
+
+
+@dataclass
+class Surface:
+    """A parametric surface s(u,v) = (x, y, z) over the rectangle ``u × v`` (Eq. 2.1).
+
+    Build one with :func:`load_surface` or :meth:`from_formulas`.
+    """
+
+    name: str
+    x: str
+    y: str
+    z: str
+    u: tuple[float, float]
+    v: tuple[float, float]
+    params: dict[str, Param] = field(default_factory=dict)
+    defs: dict[str, str] = field(default_factory=dict)
+    description: str = ""
+    camera: Camera | None = None
+    source: str | None = None
+
+    def __post_init__(self):
+        self.graph = Graph(self.params)
+        try:
+            for name, text in self.defs.items():
+                self.graph.define(name, text)
+            xyz = [self.graph.parse(getattr(self, f), field=f) for f in "xyz"]
+        except FormulaError as err:
+            raise (err.with_source(self.source) if self.source else err) from None
+        self.outputs = surface_outputs(self.graph, xyz)
+        self._kernels: Kernels | None = None
+
+    @classmethod
+    def from_formulas(cls, x, y, z, u=(0.0, 1.0), v=(0.0, 1.0), params=None, **kw):
+        """A surface from formula text; ``params`` maps names to values or :class:`Param`."""
+        ps = {k: p if isinstance(p, Param) else Param(float(p), -math.inf, math.inf)
+              for k, p in (params or {}).items()}
+        return cls(kw.pop("name", "surface"), x, y, z, tuple(map(float, u)),
+                   tuple(map(float, v)), ps, **kw)
+
+    @property
+    def param_values(self) -> np.ndarray:
+        """Default parameter values, in the order the kernels take them."""
+        return np.array([p.value for p in self.params.values()], dtype=np.float64)
+
+    def kernels(self) -> Kernels:
+        """The compiled point and interval kernels (compiled once, cached on disk)."""
+        if self._kernels is None:
+            self._kernels = compile_kernels(self.graph, self.outputs, self.name)
+        return self._kernels
+
+    def evaluate(self, u, v, params=None):
+        """``s, s_u, s_v`` at points ``(u, v)``; see :meth:`core.codegen.Kernels.evaluate`."""
+        return self.kernels().evaluate(u, v, self._values(params))
+
+    def enclose(self, u, v, params=None):
+        """Enclosures over the box ``u × v``; see :meth:`core.codegen.Kernels.enclose`."""
+        return self.kernels().enclose(u, v, self._values(params))
+
+    def _values(self, params) -> np.ndarray:
+        if params is None:
+            return self.param_values
+        if isinstance(params, dict):
+            unknown = set(params) - set(self.params)
+            if unknown:
+                raise KeyError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
+            return np.array([float(params.get(k, p.value)) for k, p in self.params.items()])
+        return np.asarray(params, dtype=np.float64)
+
+
+def sample_names() -> list[str]:
+    """Names of the sample surfaces (file stems in ``sample_surfaces/``)."""
+    return sorted(p.stem for p in SAMPLE_DIR.glob("*.toml"))
+
+
+def resolve(name_or_path: str | Path) -> Path:
+    """A surface or scene file from a path or a sample surface's name (``"cycloid"``)."""
+    p = Path(name_or_path)
+    try:
+        exists = p.exists()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL byte
+        exists = False
+    if p.suffix == ".toml" or exists:
+        if not p.is_file():
+            raise SceneError(f"no such file: {p}")
+        return p
+    names = sample_names()
+    if str(name_or_path) in names:
+        return SAMPLE_DIR / f"{name_or_path}.toml"
+    close = difflib.get_close_matches(str(name_or_path), names, n=1)
+    hint = f" (did you mean '{close[0]}'?)" if close else f"; samples: {', '.join(names)}"
+    raise SceneError(f"'{name_or_path}' is not a file and not a sample surface{hint}")
+
+
+def read_toml(path: Path) -> dict:
+    """Read a TOML file; syntax errors become one-line :class:`SceneError` s."""
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"TOML syntax error: {err}", source=str(path)) from None
+    except UnicodeDecodeError:
+        raise SceneError("not a UTF-8 text file", source=str(path)) from None
+    except OSError as err:
+        raise SceneError(f"cannot read: {err.strerror}", source=str(path)) from None
+
+
+def load_surface(name_or_path: str | Path) -> Surface:
+    """Load a surface file (DESIGN.md "Surface files") or a sample surface by name."""
+    path = resolve(name_or_path)
+    return surface_from_dict(read_toml(path), source=str(path))
+
+
+def surface_from_dict(data: dict, *, source: str | None = None) -> Surface:
+    """Validate a parsed surface table and build the :class:`Surface`."""
+    check_keys(data, _SURFACE_KEYS, source=source)
+    for key in "xyzuv":
+        if key not in data:
+            raise SceneError("missing (a surface needs x, y, z, u and v)", source=source,
+                             field=key)
+    params = {}
+    ptable = data.get("params", {})
+    if not isinstance(ptable, dict):
+        raise SceneError("must be a table", source=source, field="params")
+    for name, spec in ptable.items():
+        params[name] = _param(name, spec, source)
+    defs = data.get("defs", {})
+    if not isinstance(defs, dict):
+        raise SceneError("must be a table", source=source, field="defs")
+    for k in ("name", "description"):
+        if k in data and not isinstance(data[k], str):
+            raise SceneError("must be a string", source=source, field=k)
+    for k in "xyz":
+        if not isinstance(data[k], (str, int, float)) or isinstance(data[k], bool):
+            raise SceneError("must be a formula string or a number", source=source, field=k)
+    name = data.get("name") or (Path(source).stem if source else "surface")
+    camera = camera_from_dict(data["camera"], source) if "camera" in data else None
+    return Surface(name, str(data["x"]), str(data["y"]), str(data["z"]),
+                   domain(data["u"], "u", source), domain(data["v"], "v", source), params,
+                   {k: str(t) if not isinstance(t, str) else t for k, t in defs.items()},
+                   data.get("description", ""), camera, source)
+
+
+def check_keys(table: dict, allowed, *, source=None, prefix: str = "") -> None:
+    """Reject unknown keys, with a close match for a typo."""
+    for key in table:
+        if key not in allowed:
+            close = difflib.get_close_matches(key, list(allowed), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise SceneError(f"unknown key{hint}", source=source, field=prefix + key)
+
+
+def constant(value, field_name: str, source=None) -> float:
+    """A number, or a formula of constants such as ``"5*pi"`` (DESIGN.md)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise SceneError(f"expected a number or a constant formula, got {value!r}",
+                         source=source, field=field_name)
+    g = Graph()
+    try:
+        node = g.nodes[g.parse(value, field=field_name)]
+    except FormulaError as err:
+        raise err.with_source(source) if source else err from None
+    if node.op != "const":
+        raise SceneError("must be a constant (no u, v or parameters)", source=source,
+                         field=field_name)
+    if not math.isfinite(node.value):
+        raise SceneError("must be finite", source=source, field=field_name)
+    return node.value
+
+
+def domain(value, name: str, source=None) -> tuple[float, float]:
+    """A parameter interval ``[lo, hi]`` with lo < hi."""
+    if not isinstance(value, list) or len(value) != 2:
+        raise SceneError("must be a list [lo, hi]", source=source, field=name)
+    lo, hi = (constant(b, f"{name}[{k}]", source) for k, b in enumerate(value))
+    if not lo < hi:
+        raise SceneError(f"empty interval [{lo}, {hi}]: need lo < hi", source=source,
+                         field=name)
+    return lo, hi
+
+
+def _param(name: str, spec, source) -> Param:
+    fname = f"params.{name}"
+    if not name.isidentifier() or name in ("u", "v", "pi", "e"):
+        raise SceneError("not a usable parameter name", source=source, field=fname)
+    if not isinstance(spec, dict):
+        value = constant(spec, fname, source)
+        return Param(value, -math.inf, math.inf)
+    check_keys(spec, _PARAM_KEYS, source=source, prefix=fname + ".")
+    if "value" not in spec:
+        raise SceneError("missing 'value'", source=source, field=fname)
+    value = constant(spec["value"], fname + ".value", source)
+    lo = constant(spec["min"], fname + ".min", source) if "min" in spec else -math.inf
+    hi = constant(spec["max"], fname + ".max", source) if "max" in spec else math.inf
+    if not lo <= value <= hi:
+        raise SceneError(f"value {value} outside [min, max] = [{lo}, {hi}]", source=source,
+                         field=fname)
+    return Param(value, lo, hi)
+
+
+def vector3(value, field_name: str, source=None) -> tuple[float, float, float]:
+    """Three numbers (or constant formulas)."""
+    if not isinstance(value, list) or len(value) != 3:
+        raise SceneError("must be a list of three numbers", source=source, field=field_name)
+    x, y, z = (constant(c, f"{field_name}[{k}]", source) for k, c in enumerate(value))
+    return x, y, z
+
+
+def camera_from_dict(table, source=None) -> Camera:
+    """Validate a ``[camera]`` table."""
+    if not isinstance(table, dict):
+        raise SceneError("must be a table", source=source, field="camera")
+    check_keys(table, _CAMERA_KEYS, source=source, prefix="camera.")
+    for k in ("position", "look_at"):
+        if k not in table:
+            raise SceneError("missing", source=source, field=f"camera.{k}")
+    pos = vector3(table["position"], "camera.position", source)
+    at = vector3(table["look_at"], "camera.look_at", source)
+    up = vector3(table.get("up", [0, 0, 1]), "camera.up", source)
+    fov = constant(table.get("fov", 40.0), "camera.fov", source)
+    if not 0.0 < fov < 180.0:
+        raise SceneError(f"{fov} is not in (0, 180) degrees", source=source,
+                         field="camera.fov")
+    f = np.subtract(at, pos)
+    if not np.linalg.norm(f) > 0:
+        raise SceneError("position and look_at coincide", source=source, field="camera")
+    if not np.linalg.norm(np.cross(f, up)) > 1e-12 * np.linalg.norm(f) * np.linalg.norm(up):
+        raise SceneError("up is parallel to the viewing direction (or zero)", source=source,
+                         field="camera.up")
+    return Camera(pos, at, up, fov)

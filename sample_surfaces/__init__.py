@@ -1,0 +1,1 @@
+"""The sample surfaces shipped with paratrace: one TOML file each (DESIGN.md, "Surface files")."""
