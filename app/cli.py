@@ -152,7 +152,7 @@ def cmd_enclose(args) -> int:
         print(json.dumps(out))
         return 0
     print(f"box: u in [{u[0]!r}, {u[1]!r}], v in [{v[0]!r}, {v[1]!r}]")
-    for f, text in zip(fields, formulas):
+    for f, text in zip(fields, formulas, strict=True):
         r = results[f]
         label = "" if f == "formula" else f"{f} = "
         print(f"{label}{text}")

@@ -18,7 +18,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))             # run as a script from anywhere
 
 from tests.test_interval_itf1788 import (  # noqa: E402
-    DATA, OPS, SHARED, check, evaluate, interval, load,
+    DATA,
+    OPS,
+    SHARED,
+    check,
+    evaluate,
+    interval,
+    load,
 )
 
 

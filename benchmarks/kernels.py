@@ -177,8 +177,8 @@ def main():
              lambda: point_loop_fnarg(k.point, u, v, p)),
             ("interval", make_interval_loop(hand_interval), make_interval_loop(k.interval),
              lambda: interval_loop_fnarg(k.interval, u, v, p))):
-        th = best(lambda: hand(u, v, p), args.repeat)
-        td = best(lambda: gen_direct(u, v, p), args.repeat)
+        th = best(lambda hand=hand: hand(u, v, p), args.repeat)
+        td = best(lambda g=gen_direct: g(u, v, p), args.repeat)
         ta = best(gen_arg, args.repeat)
         rows.append((label, th, td, ta))
     n = args.n / 1e6

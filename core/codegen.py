@@ -162,7 +162,7 @@ def _evaluate_points(point, u, v, p, out):
 def surface_outputs(g: Graph, xyz: list[int]) -> list[int | None]:
     """The nine outputs ``x, x_u, x_v, y, …, z_v`` of a surface, tangents added to ``g``."""
     out: list[int | None] = []
-    for node, (du, dv) in zip(xyz, tangents(g, xyz)):
+    for node, (du, dv) in zip(xyz, tangents(g, xyz), strict=True):
         out += [node, du, dv]
     return out
 

@@ -1,7 +1,8 @@
 """Scalar interval arithmetic for the numba kernels (Sect. 3.1 of Barth, Lieger, Schindler 1994).
 
 An interval is a pair of float bounds passed as separate arguments; every operation returns
-a tuple ``(lo, hi)`` enclosing the set of Eqs. (3.1)-(3.2) (an enclosure as in Eq. (3.5)). The semantics are IEEE 1788 set-based: the result encloses
+a tuple ``(lo, hi)`` enclosing the set of Eqs. (3.1)-(3.2) (an enclosure as in Eq. (3.5)).
+The semantics are IEEE 1788 set-based: the result encloses
 ``{f(x) : x in the arguments, x in the domain of f}``, so ``sqrt([-1, 4]) = [0, 2]``,
 ``log([0, 1]) = [-inf, 0]``, ``[1, 2] / [0, 1] = [1, inf]``, ``recip([0, 0])`` is empty and
 ``[0, 0] * entire = [0, 0]``. Division by an interval with 0 inside gives entire (a half-line
@@ -31,11 +32,35 @@ import numba
 from numba import types
 
 from .interval_elementary import (
-    iacos, iasin, iatan, iatan2, icos, icosh, iexp, ilog, ipow, isin, isinh, itan, itanh,
+    iacos,
+    iasin,
+    iatan,
+    iatan2,
+    icos,
+    icosh,
+    iexp,
+    ilog,
+    ipow,
+    isin,
+    isinh,
+    itan,
+    itanh,
 )
 from .rounding import (
-    INF, NAN, add_down, add_up, div_down, div_up, mul_down, mul_up, pown_down, pown_up,
-    sqrt_down, sqrt_up, sub_down, sub_up,
+    INF,
+    NAN,
+    add_down,
+    add_up,
+    div_down,
+    div_up,
+    mul_down,
+    mul_up,
+    pown_down,
+    pown_up,
+    sqrt_down,
+    sqrt_up,
+    sub_down,
+    sub_up,
 )
 
 __all__ = [

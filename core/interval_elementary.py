@@ -3,7 +3,8 @@
 Part of the interval arithmetic of Sect. 3.1 of Barth, Lieger and Schindler 1994: Eq. (3.4)
 defines ``B(T) = {b(t) : t in T}`` for a basic function b, spanned by the values at the endpoints
 when b is monotonic and by those and the extrema inside T when it is not (sin, cos); what is
-computed is an enclosure of it, as in Eq. (3.5). The semantics are IEEE 1788 set-based: the result encloses ``{f(x) : x in X, x in dom f}``; the
+computed is an enclosure of it, as in Eq. (3.5). The semantics are IEEE 1788 set-based: the
+result encloses ``{f(x) : x in X, x in dom f}``; the
 empty interval is ``(nan, nan)``. Every bound comes from a directed function of
 :mod:`core.rounding` (libm widened, exact points exact); none is rounded here.
 
@@ -16,10 +17,39 @@ import numba
 from numba import types
 
 from .rounding import (
-    INF, NAN, PI_HI, PI_LO, PIO2_HI, PIO2_LO, acos_down, acos_up, asin_down, asin_up,
-    atan2_down, atan2_up, atan_down, atan_up, cos_down, cos_up, cosh_down, cosh_up, exp_down,
-    exp_up, log_down, log_up, pow_down, pow_up, reduce_pio2, sin_down, sin_up, sinh_down,
-    sinh_up, tan_down, tan_up, tanh_down, tanh_up,
+    INF,
+    NAN,
+    PI_HI,
+    PI_LO,
+    PIO2_HI,
+    PIO2_LO,
+    acos_down,
+    acos_up,
+    asin_down,
+    asin_up,
+    atan2_down,
+    atan2_up,
+    atan_down,
+    atan_up,
+    cos_down,
+    cos_up,
+    cosh_down,
+    cosh_up,
+    exp_down,
+    exp_up,
+    log_down,
+    log_up,
+    pow_down,
+    pow_up,
+    reduce_pio2,
+    sin_down,
+    sin_up,
+    sinh_down,
+    sinh_up,
+    tan_down,
+    tan_up,
+    tanh_down,
+    tanh_up,
 )
 
 __all__ = [
@@ -143,8 +173,8 @@ def isin(a_lo, a_hi):
 
     The extrema are ``sin = 1`` at ``j pi/2``, ``j = 1 (mod 4)`` and ``-1`` at ``j = 3 (mod 4)``;
     a bound is ``+-1`` when such a point may lie in the interval, else the hull of the endpoint
-    values (Eqs. (3.4)-(3.5) of Barth, Lieger and Schindler 1994). The test uses the enclosure of pi of
-    :func:`core.rounding.reduce_pio2`; an undecidable case (an endpoint within rounding of
+    values (Eqs. (3.4)-(3.5) of Barth, Lieger and Schindler 1994). The test uses the enclosure
+    of pi of :func:`core.rounding.reduce_pio2`; an undecidable case (an endpoint within rounding of
     ``j pi/2``, or beyond ``2**48``) includes the extremum.
 
     Examples

@@ -1,0 +1,91 @@
+"""The numerical settings, in one place: what each one means and where the paper uses it.
+
+Every tunable number of the method lives here (as stumpy's ``config.py``): the subdivision
+criterion and its limits (Sect. 4 of Barth, Lieger and Schindler 1994). The command line, the
+GUI and the Python API all take a :class:`TreeOptions` and never their own defaults.
+
+Examples
+--------
+>>> from core.config import TreeOptions
+>>> TreeOptions().tolerance
+0.25
+>>> TreeOptions(tolerance=0.02, enclosure="box").enclosure
+'box'
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+#: The two kinds of enclosure of a part (Sect. 2): the paper's oriented parallelepiped, and the
+#: axis-aligned box of the interval values X, Y, Z that the paper argues against.
+ENCLOSURES = ("parallelepiped", "box")
+
+
+@dataclass(frozen=True)
+class TreeOptions:
+    """How the surface is subdivided into parts (Sect. 4) and how parts are enclosed (Sect. 2).
+
+    A part is halved while its corner boxes are not small against it: while
+    ``corner_size / part_size > tolerance``, where ``corner_size`` is the diagonal of the corner
+    boxes' growth ``w(S0) + h_u w(S_u) + h_v w(S_v)`` (Eq. 2.8) and ``part_size`` the diagonal of
+    the part's parallelogram ``2 sqrt(|h_u s_u|^2 + |h_v s_v|^2)`` at its centre — and while an
+    interval is unbounded or a formula is undefined somewhere in the part. A part whose corner
+    boxes are below ``min_size`` times the surface's size is not halved further: it is negligible
+    whatever its shape (this ends the refinement at cusps and poles, where the ratio does not
+    fall).
+
+    Attributes
+    ----------
+    tolerance : float
+        Largest ratio of corner-box size to part size of a leaf. Halving it multiplies the
+        number of leaves of a smooth surface by about 2 to 3. The default gives the paper's
+        sizes: about 400 leaves for the rain drop (paper: 420), 6300 for the cycloid (3437).
+    min_size : float
+        Corner-box size, relative to the surface's size, below which a part is never halved.
+    max_depth : int
+        Limit: deepest level of the tree (the root is level 0).
+    min_width : float
+        Limit: smallest parameter width of a part, relative to the root's width in u or v.
+    max_parts : int
+        Limit: most nodes (parts, inner ones included) of the tree.
+    enclosure : str
+        ``"parallelepiped"`` (Sect. 2) or ``"box"`` (axis-aligned interval box).
+    reduce : bool
+        Bottom-up reduction of each parent by its children's extents (Sect. 4).
+
+    A limit that stops the subdivision is never silent: the tree counts the parts it stopped
+    (``Tree.limits``) and the command line warns.
+    """
+
+    tolerance: float = 0.25
+    min_size: float = 1e-5
+    max_depth: int = 40
+    min_width: float = 1e-10
+    max_parts: int = 1_000_000
+    enclosure: str = "parallelepiped"
+    reduce: bool = True
+
+    def __post_init__(self):
+        if not self.tolerance > 0:
+            raise ValueError(f"tolerance must be > 0, got {self.tolerance!r}")
+        if not self.min_size >= 0:
+            raise ValueError(f"min_size must be >= 0, got {self.min_size!r}")
+        if not 0 <= self.max_depth <= 60:
+            raise ValueError(f"max_depth must be in 0..60, got {self.max_depth!r}")
+        if not 0 <= self.min_width < 1:
+            raise ValueError(f"min_width must be in [0, 1), got {self.min_width!r}")
+        if not self.max_parts >= 1:
+            raise ValueError(f"max_parts must be >= 1, got {self.max_parts!r}")
+        if self.enclosure not in ENCLOSURES:
+            raise ValueError(f"enclosure must be one of {', '.join(ENCLOSURES)}, "
+                             f"got {self.enclosure!r}")
+
+    def as_dict(self) -> dict:
+        """The options as a plain dict (for statistics files)."""
+        return asdict(self)
+
+    @classmethod
+    def names(cls) -> list[str]:
+        """The option names, in order."""
+        return [f.name for f in fields(cls)]

@@ -1,0 +1,458 @@
+"""The binary tree of parts: adaptive subdivision and bottom-up reduction (Sect. 4).
+
+The surface's parameter rectangle is halved, in u or in v, while a part's corner boxes are not
+small against it (:func:`core.enclosure.corner_ratio`, Sect. 4 of Barth, Lieger and Schindler
+1994: "the red corner boxes of Fig. 3 must be small against the other dimensions of the part"),
+or while an interval is unbounded or a formula undefined somewhere in the part. The direction
+halved is the one whose derivative interval contributes more to the corner boxes. Every node,
+inner or leaf, keeps its parameter domain and its enclosure (Sect. 2, :mod:`core.enclosure`);
+every leaf keeps its linear approximation — the parallelogram ``s0 + a s_u + b s_v`` at its
+centre — for the start of Newton's iteration.
+
+After the top-down build, the bottom-up reduction cuts each parent's slabs to the hull of its
+parts' extents along the parent's own normals: "every surface part is enclosed by the union of
+the enclosures of its halves" (Sect. 4). The extents come from the same rigorous mean value
+bounds (Eq. 2.7) of the descendants, evaluated along the parent's directions, so a reduced slab
+is still outward-rounded and never wider than before.
+
+The tree is a set of flat numpy arrays (structure of arrays) in breadth-first order: a node's
+children come after it and next to each other, which numba traverses with a fixed stack.
+The limits of :class:`core.config.TreeOptions` end the subdivision where they must; each part
+they stop is counted (:attr:`Tree.limits`), never silently dropped.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from numba import types
+
+from core import enclosure as enc
+from core.codegen import INTERVAL_FN, POINT_FN
+from core.config import TreeOptions
+from core.interval import iadd, ihull, iintersect, imul, isub
+
+#: Node flag bits above the record's FLAG_* bits (core.enclosure): the limit that stopped it.
+LIMIT_DEPTH = 16
+LIMIT_WIDTH = 32
+LIMIT_PARTS = 64
+LIMITS = {"max_depth": LIMIT_DEPTH, "min_width": LIMIT_WIDTH, "max_parts": LIMIT_PARTS}
+
+_JIT = {"cache": True, "error_model": "numpy"}
+
+
+@numba.njit(cache=True)
+def _grow(a, cap):
+    b = np.empty((cap,) + a.shape[1:], a.dtype)
+    b[:a.shape[0]] = a
+    return b
+
+
+@numba.njit(**_JIT)
+def _box_diagonal(rec):
+    s = 0.0
+    for j in range(3):
+        w = rec[enc.BOX + 2 * j + 1] - rec[enc.BOX + 2 * j]
+        s += w * w
+    return math.sqrt(s) if s == s else math.inf
+
+
+_SUBDIVIDE_SIG = types.Tuple((
+    types.float64[:, ::1], types.float64[:, ::1], types.int32[::1], types.int16[::1],
+    types.int32[:, ::1], types.uint8[::1]))(
+    POINT_FN, INTERVAL_FN, types.float64[::1], types.float64[::1], types.float64,
+    types.float64, types.int64, types.float64, types.float64, types.int64)
+
+
+@numba.njit(_SUBDIVIDE_SIG, **_JIT)
+def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_wv,
+               max_parts):
+    """Top-down build (Sect. 4), breadth first. Returns the trimmed arrays and the count."""
+    cap = 64
+    domain = np.empty((cap, 4))
+    recs = np.empty((cap, enc.RECORD))
+    parent = np.empty(cap, np.int32)
+    level = np.empty(cap, np.int16)
+    children = np.full((cap, 2), -1, np.int32)
+    flags = np.zeros(cap, np.uint8)
+    domain[0, :] = root
+    parent[0] = -1
+    level[0] = 0
+    root_wu = root[1] - root[0]
+    root_wv = root[3] - root[2]
+    n = 1
+    i = 0
+    while i < n:
+        u_lo, u_hi, v_lo, v_hi = domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3]
+        rec = recs[i]
+        enc.part_record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec)
+        f = int(rec[enc.FLAGS])
+        flags[i] = f
+        if f & enc.FLAG_EMPTY:
+            i += 1
+            continue
+        ratio, corner, gu, gv = enc.corner_ratio(rec)
+        size = corner if math.isfinite(corner) else _box_diagonal(rec)
+        if ratio <= tol or size <= min_size:
+            i += 1
+            continue
+        # Choose the direction: the larger growth of the corner boxes, else the wider side
+        wu = (u_hi - u_lo) / root_wu if root_wu > 0 else 0.0
+        wv = (v_hi - v_lo) / root_wv if root_wv > 0 else 0.0
+        if math.isfinite(gu) and math.isfinite(gv) and (gu > 0.0 or gv > 0.0) \
+                and (ratio < math.inf):
+            split_u = gu >= gv
+        else:
+            split_u = wu >= wv
+        can_u = 0.5 * (u_hi - u_lo) >= min_wu and u_lo < 0.5 * u_lo + 0.5 * u_hi < u_hi
+        can_v = 0.5 * (v_hi - v_lo) >= min_wv and v_lo < 0.5 * v_lo + 0.5 * v_hi < v_hi
+        if split_u and not can_u:
+            split_u = False
+        elif not split_u and not can_v:
+            split_u = True
+        if (split_u and not can_u) or (not split_u and not can_v):
+            flags[i] |= LIMIT_WIDTH
+        elif level[i] >= max_depth:
+            flags[i] |= LIMIT_DEPTH
+        elif n + 2 > max_parts:
+            flags[i] |= LIMIT_PARTS
+        else:
+            if n + 2 > cap:
+                cap *= 2
+                domain = _grow(domain, cap)
+                recs = _grow(recs, cap)
+                parent = _grow(parent, cap)
+                level = _grow(level, cap)
+                children = _grow(children, cap)
+                flags = _grow(flags, cap)
+            for c in range(2):
+                k = n + c
+                domain[k, 0], domain[k, 1] = u_lo, u_hi
+                domain[k, 2], domain[k, 3] = v_lo, v_hi
+                parent[k] = i
+                level[k] = level[i] + 1
+                children[k, 0] = -1
+                children[k, 1] = -1
+                flags[k] = 0
+            if split_u:
+                mid = 0.5 * u_lo + 0.5 * u_hi
+                domain[n, 1] = mid
+                domain[n + 1, 0] = mid
+            else:
+                mid = 0.5 * v_lo + 0.5 * v_hi
+                domain[n, 3] = mid
+                domain[n + 1, 2] = mid
+            children[i, 0] = n
+            children[i, 1] = n + 1
+            n += 2
+        i += 1
+    return (domain[:n].copy(), recs[:n].copy(), parent[:n].copy(), level[:n].copy(),
+            children[:n].copy(), flags[:n].copy())
+
+
+@numba.njit(**_JIT)
+def _enclose_nodes(recs, oriented, dirs, bounds):
+    """Slab normals and unreduced slabs of every node (Sect. 2). Returns degenerate flags."""
+    n = recs.shape[0]
+    degenerate = np.zeros(n, np.uint8)
+    for i in range(n):
+        degenerate[i] = enc.directions(recs[i], oriented, dirs[i])
+        enc.slabs(recs[i], dirs[i], oriented, bounds[i])
+    return degenerate
+
+
+@numba.njit(**_JIT)
+def _inverse_transpose(m, out):
+    """``out = m^-T`` for a 3×3 matrix (cofactors); False if singular."""
+    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
+    c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
+    c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
+    det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
+    if not abs(det) > 0.0:
+        return False
+    out[0, 0], out[0, 1], out[0, 2] = c00 / det, c01 / det, c02 / det
+    out[1, 0] = (m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]) / det
+    out[1, 1] = (m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]) / det
+    out[1, 2] = (m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]) / det
+    out[2, 0] = (m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]) / det
+    out[2, 1] = (m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]) / det
+    out[2, 2] = (m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]) / det
+    return True
+
+
+@numba.njit(**_JIT)
+def _slab_extent(d0, d1, d2, m, inv_t, ok, bounds, rec, mean_value):
+    """Rigorous bounds of d·x over the slab intersection ``{x : m[k]·x in bounds[k]}``.
+
+    With alpha = m^-T d (floating point), d·x = sum alpha_k (m_k·x) + r·x for the residual
+    r = d - m^T alpha, enclosed in interval arithmetic; x is bounded by the part's interval
+    box. It is intersected with the part's own bounds along d (:func:`core.enclosure.extent`),
+    which are also the fallback.
+    """
+    lo, hi = enc.extent(d0, d1, d2, rec, mean_value)
+    if not ok:
+        return lo, hi
+    a0 = inv_t[0, 0] * d0 + inv_t[0, 1] * d1 + inv_t[0, 2] * d2
+    a1 = inv_t[1, 0] * d0 + inv_t[1, 1] * d1 + inv_t[1, 2] * d2
+    a2 = inv_t[2, 0] * d0 + inv_t[2, 1] * d1 + inv_t[2, 2] * d2
+    s_lo, s_hi = imul(a0, a0, bounds[0, 0], bounds[0, 1])
+    t_lo, t_hi = imul(a1, a1, bounds[1, 0], bounds[1, 1])
+    s_lo, s_hi = iadd(s_lo, s_hi, t_lo, t_hi)
+    t_lo, t_hi = imul(a2, a2, bounds[2, 0], bounds[2, 1])
+    s_lo, s_hi = iadd(s_lo, s_hi, t_lo, t_hi)
+    dj = (d0, d1, d2)
+    for j in range(3):
+        # r_j = d_j - sum_k m[k, j] alpha_k, enclosed
+        r_lo, r_hi = dj[j], dj[j]
+        t_lo, t_hi = imul(m[0, j], m[0, j], a0, a0)
+        r_lo, r_hi = isub(r_lo, r_hi, t_lo, t_hi)
+        t_lo, t_hi = imul(m[1, j], m[1, j], a1, a1)
+        r_lo, r_hi = isub(r_lo, r_hi, t_lo, t_hi)
+        t_lo, t_hi = imul(m[2, j], m[2, j], a2, a2)
+        r_lo, r_hi = isub(r_lo, r_hi, t_lo, t_hi)
+        t_lo, t_hi = imul(r_lo, r_hi, rec[enc.BOX + 2 * j], rec[enc.BOX + 2 * j + 1])
+        s_lo, s_hi = iadd(s_lo, s_hi, t_lo, t_hi)
+    if not s_lo <= s_hi:          # an empty slab: no surface in this part
+        return s_lo, s_hi
+    r_lo, r_hi = iintersect(lo, hi, s_lo, s_hi)
+    if not r_lo <= r_hi:
+        return s_lo, s_hi
+    return r_lo, r_hi
+
+
+@numba.njit(**_JIT)
+def _box_dot(d0, d1, d2, box):
+    """Enclosure of d·x for x in the axis box ``box`` (3, 2)."""
+    lo, hi = imul(d0, d0, box[0, 0], box[0, 1])
+    a, b = imul(d1, d1, box[1, 0], box[1, 1])
+    lo, hi = iadd(lo, hi, a, b)
+    a, b = imul(d2, d2, box[2, 0], box[2, 1])
+    return iadd(lo, hi, a, b)
+
+
+@numba.njit(**_JIT)
+def _axis_box(m, inv_t, ok, bounds, rec, mean_value, out):
+    """``out`` (3, 2): a rigorous axis box around the slab intersection of one part."""
+    for j in range(3):
+        out[j, 0], out[j, 1] = _slab_extent(1.0 if j == 0 else 0.0, 1.0 if j == 1 else 0.0,
+                                            1.0 if j == 2 else 0.0, m, inv_t, ok, bounds, rec,
+                                            mean_value)
+
+
+@numba.njit(**_JIT)
+def _reduce(recs, children, dirs, bounds, oriented, out):
+    """Bottom-up reduction (Sect. 4), rounded outward.
+
+    Each parent's slabs are cut to the hull of its children's (already reduced) enclosures
+    along the parent's normals. A child's extent along a direction d is bounded three ways,
+    all rigorous, and the tightest is kept: its slabs projected on d (:func:`_slab_extent`),
+    its own mean value bounds along d, and d·B for B the hull of the axis boxes around its
+    leaves' enclosures (refitted bottom-up like a bounding volume hierarchy) — the last keeps
+    the large upper parts tight, where projected parallelepipeds grow.
+    """
+    n = recs.shape[0]
+    out[:, :, :] = bounds
+    hull_box = np.empty((n, 3, 2))
+    inv_t = np.empty((3, 3))
+    for i in range(n - 1, -1, -1):     # breadth-first order: children after parents
+        empty = int(recs[i, enc.FLAGS]) & enc.FLAG_EMPTY
+        if children[i, 0] >= 0 and not empty:
+            for k in range(3):
+                d0, d1, d2 = dirs[i, k, 0], dirs[i, k, 1], dirs[i, k, 2]
+                h_lo, h_hi = math.nan, math.nan
+                for c in range(2):
+                    j = children[i, c]
+                    if int(recs[j, enc.FLAGS]) & enc.FLAG_EMPTY:
+                        continue
+                    ok = _inverse_transpose(dirs[j], inv_t)
+                    lo, hi = _slab_extent(d0, d1, d2, dirs[j], inv_t, ok, out[j], recs[j],
+                                          oriented)
+                    b_lo, b_hi = _box_dot(d0, d1, d2, hull_box[j])
+                    r_lo, r_hi = iintersect(lo, hi, b_lo, b_hi)
+                    if r_lo <= r_hi:
+                        lo, hi = r_lo, r_hi
+                    h_lo, h_hi = ihull(h_lo, h_hi, lo, hi)
+                lo, hi = iintersect(out[i, k, 0], out[i, k, 1], h_lo, h_hi)
+                if lo <= hi:
+                    out[i, k, 0], out[i, k, 1] = lo, hi
+        # the axis box around this part, for its parent
+        ok = _inverse_transpose(dirs[i], inv_t)
+        _axis_box(dirs[i], inv_t, ok, out[i], recs[i], oriented, hull_box[i])
+        if children[i, 0] >= 0:
+            c0, c1 = children[i, 0], children[i, 1]
+            for j in range(3):
+                h_lo, h_hi = ihull(hull_box[c0, j, 0], hull_box[c0, j, 1],
+                                   hull_box[c1, j, 0], hull_box[c1, j, 1])
+                lo, hi = iintersect(hull_box[i, j, 0], hull_box[i, j, 1], h_lo, h_hi)
+                if lo <= hi:
+                    hull_box[i, j, 0], hull_box[i, j, 1] = lo, hi
+
+
+def surface_scale(kernels, u, v, params, n: int = 33) -> float:
+    """The surface's size: the diagonal of the bounding box of s on an n×n grid of points
+    (finite ones). Used for :attr:`TreeOptions.min_size`; 1 if nothing is finite."""
+    uu, vv = np.meshgrid(np.linspace(u[0], u[1], n), np.linspace(v[0], v[1], n))
+    with np.errstate(all="ignore"):
+        s, _, _ = kernels.evaluate(uu, vv, params)
+    s = s.reshape(-1, 3)
+    s = s[np.all(np.isfinite(s), axis=1)]
+    if len(s) == 0:
+        return 1.0
+    d = float(np.linalg.norm(s.max(axis=0) - s.min(axis=0)))
+    return d if d > 0 else 1.0
+
+
+@dataclass
+class Tree:
+    """The tree of parts of one surface, as flat arrays (N nodes, L leaves), breadth first.
+
+    Attributes
+    ----------
+    domain : (N, 4) float64  ``[u_lo, u_hi, v_lo, v_hi]`` of each part
+    directions : (N, 3, 3) float64  slab normals (rows), Sect. 2
+    slabs : (N, 3, 2) float64  slab bounds, reduced if ``options.reduce``
+    children : (N, 2) int32  the two halves, -1 for a leaf (``children[i, 1] = children[i, 0]+1``)
+    parent : (N,) int32  -1 for the root
+    level : (N,) int16  depth, the root is 0
+    flags : (N,) uint8  FLAG_* of :mod:`core.enclosure` and LIMIT_* of this module
+    leaf_index : (N,) int32  row of ``approx`` for a leaf, -1 for an inner node
+    approx : (L, 9) float64  a leaf's parallelogram: s0, s_u, s_v at its centre
+    options : TreeOptions
+    params : (P,) float64  the parameter values it was built for
+    scale : float  the surface's size (:func:`surface_scale`)
+    build_seconds : float
+    limits : dict  parts stopped by each limit (``max_depth``, ``min_width``, ``max_parts``)
+    volumes : dict  per-level sums (see :meth:`levels`)
+    """
+
+    domain: np.ndarray
+    directions: np.ndarray
+    slabs: np.ndarray
+    children: np.ndarray
+    parent: np.ndarray
+    level: np.ndarray
+    flags: np.ndarray
+    leaf_index: np.ndarray
+    approx: np.ndarray
+    options: TreeOptions
+    params: np.ndarray
+    scale: float
+    build_seconds: float
+    limits: dict = field(default_factory=dict)
+    volumes: dict = field(default_factory=dict)
+
+    @property
+    def parts(self) -> int:
+        """Number of nodes (every node is a surface part)."""
+        return len(self.level)
+
+    @property
+    def leaves(self) -> int:
+        return len(self.approx)
+
+    @property
+    def depth(self) -> int:
+        return int(self.level.max()) if len(self.level) else 0
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the tree's arrays (what traversal needs)."""
+        return sum(a.nbytes for a in (self.domain, self.directions, self.slabs, self.children,
+                                      self.parent, self.level, self.flags, self.leaf_index,
+                                      self.approx))
+
+    def is_leaf(self) -> np.ndarray:
+        return self.children[:, 0] < 0
+
+    def levels(self) -> list[dict]:
+        """Per tree level: ``level``, ``nodes``, ``volume_parallelepiped`` (the enclosures as
+        built), ``volume_unreduced`` (before the reduction), ``volume_box`` (the axis-aligned
+        interval boxes X×Y×Z of the same parts). Volumes are sums; ``inf`` if unbounded."""
+        out = []
+        for lv in range(self.depth + 1):
+            sel = self.level == lv
+            out.append({"level": lv, "nodes": int(sel.sum()),
+                        **{k: float(v[sel].sum()) for k, v in self.volumes.items()}})
+        return out
+
+    def frames(self):
+        """``(origin, edges)`` of every node's enclosure (the export format of DESIGN.md)."""
+        return enc.parallelepiped_frame(self.directions, self.slabs)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The arrays of ``inspect --export`` (DESIGN.md), plus the slabs themselves."""
+        origin, edges = self.frames()
+        return {"level": self.level, "parent": self.parent, "children": self.children,
+                "domain": self.domain, "origin": origin, "edges": edges,
+                "directions": self.directions, "slabs": self.slabs, "flags": self.flags,
+                "leaf_index": self.leaf_index, "approx": self.approx}
+
+    def limit_warnings(self) -> list[str]:
+        """One readable line per limit that stopped the subdivision (empty if none)."""
+        out = []
+        for name, count in self.limits.items():
+            if count:
+                where = np.flatnonzero(self.flags & LIMITS[name])[0]
+                d = self.domain[where]
+                out.append(f"{count} part(s) not subdivided further: {name} = "
+                           f"{getattr(self.options, name)} reached (first at u in "
+                           f"[{d[0]:.6g}, {d[1]:.6g}], v in [{d[2]:.6g}, {d[3]:.6g}])")
+        return out
+
+
+def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree:
+    """Subdivide a surface into parts and enclose them (Sects. 2 and 4).
+
+    Parameters
+    ----------
+    surface : core.scene.Surface
+    options : TreeOptions, default ``TreeOptions()``
+    params : parameter values (dict or sequence); default the surface's own.
+
+    Examples
+    --------
+    >>> from core.scene import load_surface
+    >>> t = build_tree(load_surface("sphere"))
+    >>> t.leaves > 1 and not any(t.limits.values())
+    True
+    """
+    options = options or TreeOptions()
+    kernels = surface.kernels()
+    p = np.ascontiguousarray(surface._values(params), dtype=np.float64)
+    pk = p if p.size else np.zeros(1)
+    start = time.perf_counter()
+    root = np.array([surface.u[0], surface.u[1], surface.v[0], surface.v[1]], dtype=np.float64)
+    scale = surface_scale(kernels, surface.u, surface.v, pk)
+    domain, recs, parent, level, children, flags = _subdivide(
+        kernels.point, kernels.interval, pk, root, float(options.tolerance),
+        float(options.min_size * scale), int(options.max_depth),
+        float(options.min_width * (root[1] - root[0])),
+        float(options.min_width * (root[3] - root[2])), int(options.max_parts))
+    n = len(level)
+    oriented = options.enclosure == "parallelepiped"
+    dirs = np.empty((n, 3, 3))
+    unreduced = np.empty((n, 3, 2))
+    flags |= _enclose_nodes(recs, oriented, dirs, unreduced)
+    if options.reduce:
+        bounds = np.empty_like(unreduced)
+        _reduce(recs, children, dirs, unreduced, oriented, bounds)
+    else:
+        bounds = unreduced
+    leaf = children[:, 0] < 0
+    leaf_index = np.full(n, -1, np.int32)
+    leaf_index[leaf] = np.arange(int(leaf.sum()), dtype=np.int32)
+    approx = np.concatenate([recs[leaf, enc.P0:enc.P0 + 3], recs[leaf, enc.TU:enc.TU + 3],
+                             recs[leaf, enc.TV:enc.TV + 3]], axis=1)
+    seconds = time.perf_counter() - start
+    box = recs[:, enc.BOX:enc.BOX + 6].reshape(n, 3, 2)
+    volumes = {"volume_parallelepiped": enc.parallelepiped_volume(dirs, bounds),
+               "volume_unreduced": enc.parallelepiped_volume(dirs, unreduced),
+               "volume_box": enc.parallelepiped_volume(np.broadcast_to(np.eye(3), (n, 3, 3)),
+                                                       box)}
+    limits = {name: int(np.count_nonzero(flags & bit)) for name, bit in LIMITS.items()}
+    return Tree(domain, dirs, bounds, children, parent, level, flags, leaf_index,
+                np.ascontiguousarray(approx), options, p, scale, seconds, limits, volumes)
