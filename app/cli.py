@@ -10,9 +10,14 @@ import argparse
 import difflib
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
+import numpy as np
+
+from app.files import atomic_output
+from core.config import ENCLOSURES, TreeOptions
 from core.expr import FormulaError, Graph
 from core.scene import SceneError, Surface, load_surface, resolve, sample_names
 
@@ -73,7 +78,87 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a parameter value (may repeat)")
     e.add_argument("--json", action="store_true", help="print JSON")
     e.set_defaults(run=cmd_enclose)
+
+    i = sub.add_parser(
+        "inspect", help="the tree of parts and its enclosures, level by level",
+        description="Subdivide the surface into parts (Sect. 4 of the paper), enclose each by "
+        "a parallelepiped (Sect. 2) and by the axis-aligned interval box of the same part, and "
+        "print per tree level the summed volumes: parallelepipeds with and without the "
+        "bottom-up reduction, and boxes. SCENE is a surface file or a sample surface name.")
+    i.add_argument("scene", metavar="SCENE")
+    i.add_argument("--json", action="store_true", help="print JSON")
+    i.add_argument("--export", metavar="TREE.npz",
+                   help="write the tree's arrays (level, parent, children, domain, origin, "
+                   "edges, ...) to an .npz file")
+    i.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter value (may repeat)")
+    add_tree_options(i)
+    i.set_defaults(run=cmd_inspect)
     return p
+
+
+def add_tree_options(p: argparse.ArgumentParser) -> None:
+    """The options of :class:`core.config.TreeOptions`, with its defaults."""
+    d = TreeOptions()
+    g = p.add_argument_group("tree (Sect. 4)")
+    g.add_argument("--tolerance", type=_positive, default=d.tolerance, metavar="R",
+                   help=f"largest corner-box size / part size of a leaf (default {d.tolerance})")
+    g.add_argument("--min-size", type=_nonnegative, default=d.min_size, metavar="S",
+                   help="corner-box size, relative to the surface, below which a part is not "
+                   f"halved (default {d.min_size:g})")
+    g.add_argument("--max-depth", type=_count, default=d.max_depth, metavar="N",
+                   help=f"limit: deepest tree level (default {d.max_depth})")
+    g.add_argument("--min-width", type=_nonnegative, default=d.min_width, metavar="W",
+                   help="limit: smallest parameter width of a part, relative to the domain "
+                   f"(default {d.min_width:g})")
+    g.add_argument("--max-parts", type=_count, default=d.max_parts, metavar="N",
+                   help=f"limit: most parts in the tree (default {d.max_parts})")
+    g.add_argument("--enclosure", choices=ENCLOSURES, default=d.enclosure,
+                   help=f"enclosure of a part (default {d.enclosure})")
+    g.add_argument("--no-reduce", dest="reduce", action="store_false",
+                   help="skip the bottom-up reduction of parents")
+
+
+def tree_options(args) -> TreeOptions:
+    """The :class:`TreeOptions` of parsed command-line options."""
+    try:
+        return TreeOptions(**{k: getattr(args, k) for k in TreeOptions.names()})
+    except ValueError as err:
+        raise UsageError(f"paratrace {args.command}: {err}") from None
+
+
+def _number(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: '{text}'") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"not a finite number: '{text}'")
+    return x
+
+
+def _positive(text: str) -> float:
+    x = _number(text)
+    if not x > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return x
+
+
+def _nonnegative(text: str) -> float:
+    x = _number(text)
+    if not x >= 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return x
+
+
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: '{text}'") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return n
 
 
 def _box_bounds(pair, name: str) -> tuple[float, float]:
@@ -110,13 +195,37 @@ def _looks_like_surface(text: str) -> bool:
         return False
 
 
-def cmd_enclose(args) -> int:
+def _param_texts(args) -> dict[str, str]:
     params = {}
     for item in args.param:
         name, sep, value = item.partition("=")
         if not sep:
-            raise UsageError(f"paratrace enclose: --param needs NAME=VALUE, got '{item}'")
+            raise UsageError(f"paratrace {args.command}: --param needs NAME=VALUE, "
+                             f"got '{item}'")
         params[name.strip()] = value.strip()
+    return params
+
+
+def _param_values(surface: Surface, params: dict[str, str], command: str) -> np.ndarray:
+    """The surface's parameter values with ``--param`` overrides (constant formulas)."""
+    values = surface.param_values.copy()
+    names = list(surface.params)
+    for name, text in params.items():
+        if name not in names:
+            near = difflib.get_close_matches(name, names, n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else \
+                f" (it has {', '.join(names) or 'none'})"
+            raise UsageError(f"paratrace {command}: unknown parameter '{name}'{hint}")
+        g = Graph()
+        node = g.nodes[g.parse(text, field=f"--param {name}")]
+        if node.op != "const":
+            raise UsageError(f"paratrace {command}: --param {name} must be a constant")
+        values[names.index(name)] = node.value
+    return values
+
+
+def cmd_enclose(args) -> int:
+    params = _param_texts(args)
     if _looks_like_surface(args.formula):
         surface = load_surface(args.formula)
         fields = ["x", "y", "z"]
@@ -128,16 +237,7 @@ def cmd_enclose(args) -> int:
         fields, formulas = ["formula"], [args.formula]
     u = _box_bounds(args.u, "u") if args.u else surface.u
     v = _box_bounds(args.v, "v") if args.v else surface.v
-    values = surface.param_values.copy()
-    names = list(surface.params)
-    for name, text in params.items():
-        if name not in names:
-            raise UsageError(f"paratrace enclose: unknown parameter '{name}'")
-        g = Graph()
-        node = g.nodes[g.parse(text, field=f"--param {name}")]
-        if node.op != "const":
-            raise UsageError(f"paratrace enclose: --param {name} must be a constant")
-        values[names.index(name)] = node.value
+    values = _param_values(surface, params, "enclose")
     value, du, dv, flag = surface.enclose(u, v, values)
     results = {f: {"value": value[k].tolist(), "du": du[k].tolist(), "dv": dv[k].tolist()}
                for k, f in enumerate(fields)}
@@ -165,6 +265,87 @@ def cmd_enclose(args) -> int:
     return 0
 
 
+def _json_number(x: float):
+    return x if math.isfinite(x) else ("inf" if x > 0 else "-inf" if x < 0 else "nan")
+
+
+def cmd_inspect(args) -> int:
+    from core.tree import build_tree
+
+    options = tree_options(args)
+    surface = load_surface(args.scene)
+    values = _param_values(surface, _param_texts(args), "inspect")
+    if args.export:
+        _check_writable(args.export, "--export")
+    kernels = surface.kernels()
+    # the same subdivision for both kinds: only the enclosures differ
+    other = "box" if options.enclosure == "parallelepiped" else "parallelepiped"
+    tree = build_tree(surface, options, values)
+    twin = build_tree(surface, TreeOptions(**{**options.as_dict(), "enclosure": other}), values)
+    pp, box = (tree, twin) if options.enclosure == "parallelepiped" else (twin, tree)
+    levels = []
+    for a, b in zip(pp.levels(), box.levels(), strict=True):
+        levels.append({"level": a["level"], "nodes": a["nodes"],
+                       "volume_parallelepiped": a["volume_parallelepiped"],
+                       "volume_parallelepiped_unreduced": a["volume_unreduced"],
+                       "volume_box": b["volume_unreduced"],
+                       "volume_box_reduced": b["volume_parallelepiped"]})
+    for line in tree.limit_warnings():
+        print(f"paratrace: warning: {line}", file=sys.stderr)
+    if args.export:
+        with atomic_output(args.export) as f:
+            np.savez_compressed(f, **tree.arrays())
+    summary = {
+        "surface": surface.name, "parts": tree.parts, "leaves": tree.leaves,
+        "depth": tree.depth, "build_seconds": tree.build_seconds,
+        "compile_seconds": kernels.seconds, "kernels_cached": kernels.cached,
+        "bytes": tree.nbytes, "bytes_per_part": tree.nbytes / tree.parts,
+        "limits": tree.limits, "options": options.as_dict(),
+        "params": dict(zip(surface.params, values.tolist(), strict=True)),
+        "levels": levels,
+    }
+    if args.json:
+        def clean(o):
+            if isinstance(o, float):
+                return _json_number(o)
+            if isinstance(o, dict):
+                return {k: clean(v) for k, v in o.items()}
+            if isinstance(o, list):
+                return [clean(v) for v in o]
+            return o
+        print(json.dumps(clean(summary)))
+        return 0
+    print(f"{surface.name}: {tree.parts} parts ({tree.leaves} leaves), depth {tree.depth}, "
+          f"built in {tree.build_seconds:.3f} s, {tree.nbytes / tree.parts:.0f} bytes/part")
+    print(f"tolerance {options.tolerance:g}, enclosure {options.enclosure}, reduction "
+          f"{'on' if options.reduce else 'off'}; kernels "
+          f"{'loaded' if kernels.cached else 'compiled'} in {kernels.seconds:.2f} s")
+    print("summed enclosure volumes per level (the same parts; box/pp = how much larger the "
+          "axis boxes are)")
+    head = ("level", "nodes", "parallelepipeds", "unreduced", "boxes", "boxes reduced",
+            "box/pp")
+    print(f"{head[0]:>5} {head[1]:>7} {head[2]:>15} {head[3]:>11} {head[4]:>11} "
+          f"{head[5]:>13} {head[6]:>8}")
+    for lv in levels:
+        p, b = lv["volume_parallelepiped"], lv["volume_box"]
+        ratio = b / p if p > 0 else math.inf
+        print(f"{lv['level']:5d} {lv['nodes']:7d} {p:15.4g} "
+              f"{lv['volume_parallelepiped_unreduced']:11.4g} {b:11.4g} "
+              f"{lv['volume_box_reduced']:13.4g} {ratio:8.3g}")
+    if args.export:
+        print(f"wrote {args.export}")
+    return 0
+
+
+def _check_writable(path: str, option: str) -> None:
+    """Fail early (exit 2) when an output file cannot be written."""
+    folder = Path(path).resolve().parent
+    if not folder.is_dir():
+        raise UsageError(f"paratrace: {option} {path}: no such directory '{folder}'")
+    if Path(path).is_dir():
+        raise UsageError(f"paratrace: {option} {path}: is a directory")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -174,6 +355,9 @@ def main(argv: list[str] | None = None) -> int:
         print(str(err), file=sys.stderr)
     except (FormulaError, SceneError) as err:
         print(f"paratrace: {err}", file=sys.stderr)
+    except BrokenPipeError:            # `paratrace ... | head`: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     return 2
 
 

@@ -1,0 +1,149 @@
+"""The tree of parts as flat arrays (Sect. 4): structure, leaves, options, sizes.
+
+That every node's enclosure contains its part is tested in ``tests/test_enclosure.py``; here
+the bookkeeping: breadth-first order, halving, the leaves' parallelograms, what the limits and
+options do, and the memory per part.
+"""
+
+import numpy as np
+import pytest
+
+from core import enclosure as enc
+from core.config import TreeOptions
+from core.scene import Surface, load_surface, sample_names
+from core.tree import LIMIT_PARTS, build_tree
+
+
+@pytest.fixture(scope="module")
+def cycloid_tree():
+    return build_tree(load_surface("cycloid"))
+
+
+def test_children_follow_their_parent_in_pairs(cycloid_tree):
+    t = cycloid_tree
+    inner = np.flatnonzero(t.children[:, 0] >= 0)
+    c0, c1 = t.children[inner, 0], t.children[inner, 1]
+    assert np.all(c0 > inner) and np.all(c1 == c0 + 1)
+    assert np.all(t.parent[c0] == inner) and np.all(t.parent[c1] == inner)
+    assert np.all(t.level[c0] == t.level[inner] + 1)
+    assert t.parent[0] == -1 and t.level[0] == 0
+    # every node but the root is somebody's child, exactly once
+    assert sorted(np.concatenate([c0, c1]).tolist()) == list(range(1, t.parts))
+
+
+def test_children_halve_their_parent(cycloid_tree):
+    t = cycloid_tree
+    inner = np.flatnonzero(t.children[:, 0] >= 0)
+    d, a, b = t.domain[inner], t.domain[t.children[inner, 0]], t.domain[t.children[inner, 1]]
+    split_u = a[:, 1] < d[:, 1]
+    # one direction halved at the midpoint, the other kept
+    mid_u = 0.5 * d[:, 0] + 0.5 * d[:, 1]
+    mid_v = 0.5 * d[:, 2] + 0.5 * d[:, 3]
+    assert np.all(np.where(split_u, a[:, 1] == mid_u, a[:, 3] == mid_v))
+    assert np.all(np.where(split_u, b[:, 0] == mid_u, b[:, 2] == mid_v))
+    assert np.all(np.where(split_u, (a[:, 2:] == d[:, 2:]).all(1), (a[:, :2] == d[:, :2]).all(1)))
+    assert np.all(a[:, 0] == d[:, 0]) and np.all(b[:, 1] == d[:, 1])
+    assert np.all(a[:, 2] == d[:, 2]) and np.all(b[:, 3] == d[:, 3])
+
+
+def test_leaves_tile_the_domain(cycloid_tree):
+    t = cycloid_tree
+    leaf = t.children[:, 0] < 0
+    d = t.domain[leaf]
+    area = np.sum((d[:, 1] - d[:, 0]) * (d[:, 3] - d[:, 2]))
+    root = t.domain[0]
+    assert area == pytest.approx((root[1] - root[0]) * (root[3] - root[2]), rel=1e-12)
+    assert t.leaves == leaf.sum() == t.parts // 2 + 1
+
+
+def test_leaf_keeps_the_parallelogram_at_its_centre(cycloid_tree):
+    t = cycloid_tree
+    s = load_surface("cycloid")
+    leaf = np.flatnonzero(t.children[:, 0] < 0)
+    assert np.all(t.leaf_index[leaf] == np.arange(len(leaf)))
+    assert np.all(t.leaf_index[t.children[:, 0] >= 0] == -1)
+    d = t.domain[leaf]
+    p, pu, pv = s.evaluate(0.5 * d[:, 0] + 0.5 * d[:, 1], 0.5 * d[:, 2] + 0.5 * d[:, 3])
+    np.testing.assert_array_equal(t.approx, np.concatenate([p, pu, pv], axis=1))
+
+
+def test_leaves_meet_the_tolerance_or_are_negligible():
+    s = load_surface("torus")
+    t = build_tree(s, TreeOptions(tolerance=0.2))
+    rec = np.empty(enc.RECORD)
+    k = s.kernels()
+    for i in np.flatnonzero(t.children[:, 0] < 0):
+        d = t.domain[i]
+        enc.part_record(k.point, k.interval, *d, s.param_values, rec)
+        ratio, corner, _, _ = enc.corner_ratio(rec)
+        assert ratio <= 0.2 or corner <= t.options.min_size * t.scale
+
+
+def test_halving_the_tolerance_refines():
+    s = load_surface("sphere")
+    counts = [build_tree(s, TreeOptions(tolerance=tol)).leaves for tol in (0.4, 0.2, 0.1)]
+    assert counts[0] < counts[1] < counts[2]
+
+
+def test_a_part_of_a_plane_is_one_leaf_with_a_flat_enclosure():
+    s = Surface.from_formulas("u + 2*v", "3*u - v", "0.5*u + 0.25*v", u=(-1, 1), v=(0, 2))
+    t = build_tree(s)
+    assert t.parts == 1
+    assert t.slabs[0, 0, 1] - t.slabs[0, 0, 0] < 1e-14   # zero thickness along the normal
+
+
+def test_max_parts_stops_and_is_reported():
+    t = build_tree(load_surface("cycloid"), TreeOptions(max_parts=51))
+    assert t.parts <= 51 and t.limits["max_parts"] > 0
+    assert np.count_nonzero(t.flags & LIMIT_PARTS) == t.limits["max_parts"]
+    assert any("max_parts = 51" in w for w in t.limit_warnings())
+
+
+def test_default_options_hit_no_limit_on_the_samples():
+    for name in sample_names():
+        t = build_tree(load_surface(name))
+        assert not any(t.limits.values()), (name, t.limit_warnings())
+
+
+def test_bytes_per_part_stay_below_256():
+    for name in ("cycloid", "raindrop", "boy"):
+        t = build_tree(load_surface(name))
+        assert t.nbytes / t.parts <= 256, name
+
+
+def test_the_structure_does_not_depend_on_the_enclosure_kind():
+    s = load_surface("goblet")
+    a = build_tree(s, TreeOptions(enclosure="parallelepiped"))
+    b = build_tree(s, TreeOptions(enclosure="box", reduce=False))
+    np.testing.assert_array_equal(a.domain, b.domain)
+    np.testing.assert_array_equal(b.directions, np.broadcast_to(np.eye(3), b.directions.shape))
+
+
+def test_parameters_change_the_tree_without_recompiling():
+    s = load_surface("torus")
+    k = s.kernels()
+    thin = build_tree(s, params={"r": 0.1})
+    fat = build_tree(s, params={"r": 0.9})
+    assert s.kernels() is k
+    assert fat.volumes["volume_parallelepiped"][0] > thin.volumes["volume_parallelepiped"][0]
+    assert thin.params.tolist() == [1.0, 0.1]
+
+
+def test_the_build_is_deterministic():
+    s = load_surface("raindrop")
+    a, b = build_tree(s), build_tree(s)
+    for name in ("domain", "directions", "slabs", "children", "flags", "approx"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def test_export_frames_are_the_slab_intersections(cycloid_tree):
+    t = cycloid_tree
+    origin, edges = t.frames()
+    ok = np.all(np.isfinite(origin), axis=1)
+    rng = np.random.default_rng(3)
+    abc = rng.uniform(size=(ok.sum(), 3))
+    x = origin[ok] + np.einsum("nk,nkj->nj", abc, edges[ok])
+    proj = np.einsum("nkj,nj->nk", t.directions[ok], x)
+    lo, hi = t.slabs[ok, :, 0], t.slabs[ok, :, 1]
+    slack = 1e-9 * t.scale
+    assert np.all(proj >= lo - slack) and np.all(proj <= hi + slack)
