@@ -38,8 +38,9 @@ class TreeOptions:
     Attributes
     ----------
     tolerance : float
-        Largest ratio of corner-box size to part size of a leaf. Halving it multiplies the
-        number of leaves of a smooth surface by about 2 to 3. The default gives the paper's
+        Largest ratio of corner-box size to part size of a leaf. The ratio falls linearly with
+        the part's size, so halving the tolerance multiplies the leaves of a smooth surface by
+        about 4 (``benchmarks/tree.py``). The default gives the paper's
         sizes: about 400 leaves for the rain drop (paper: 420), 6300 for the cycloid (3437).
     min_size : float
         Corner-box size, relative to the surface's size, below which a part is never halved.

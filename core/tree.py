@@ -185,15 +185,17 @@ def _inverse_transpose(m, out):
 
 
 @numba.njit(**_JIT)
-def _slab_extent(d0, d1, d2, m, inv_t, ok, bounds, rec, mean_value):
+def _slab_extent(d0, d1, d2, m, inv_t, ok, bounds, rec):
     """Rigorous bounds of d·x over the slab intersection ``{x : m[k]·x in bounds[k]}``.
 
     With alpha = m^-T d (floating point), d·x = sum alpha_k (m_k·x) + r·x for the residual
     r = d - m^T alpha, enclosed in interval arithmetic; x is bounded by the part's interval
-    box. It is intersected with the part's own bounds along d (:func:`core.enclosure.extent`),
-    which are also the fallback.
+    box B. The result is intersected with d·B, which is also the fallback. (The part's own
+    mean value bounds along d would be a third bound: measured on the cycloid and Boy's
+    surface it tightens the levels by 2-10 % and costs a quarter of the build, so it is left
+    out.)
     """
-    lo, hi = enc.extent(d0, d1, d2, rec, mean_value)
+    lo, hi = enc.extent(d0, d1, d2, rec, False)
     if not ok:
         return lo, hi
     a0 = inv_t[0, 0] * d0 + inv_t[0, 1] * d1 + inv_t[0, 2] * d2
@@ -235,24 +237,23 @@ def _box_dot(d0, d1, d2, box):
 
 
 @numba.njit(**_JIT)
-def _axis_box(m, inv_t, ok, bounds, rec, mean_value, out):
+def _axis_box(m, inv_t, ok, bounds, rec, out):
     """``out`` (3, 2): a rigorous axis box around the slab intersection of one part."""
     for j in range(3):
         out[j, 0], out[j, 1] = _slab_extent(1.0 if j == 0 else 0.0, 1.0 if j == 1 else 0.0,
-                                            1.0 if j == 2 else 0.0, m, inv_t, ok, bounds, rec,
-                                            mean_value)
+                                            1.0 if j == 2 else 0.0, m, inv_t, ok, bounds, rec)
 
 
 @numba.njit(**_JIT)
-def _reduce(recs, children, dirs, bounds, oriented, out):
+def _reduce(recs, children, dirs, bounds, out):
     """Bottom-up reduction (Sect. 4), rounded outward.
 
     Each parent's slabs are cut to the hull of its children's (already reduced) enclosures
-    along the parent's normals. A child's extent along a direction d is bounded three ways,
-    all rigorous, and the tightest is kept: its slabs projected on d (:func:`_slab_extent`),
-    its own mean value bounds along d, and d·B for B the hull of the axis boxes around its
-    leaves' enclosures (refitted bottom-up like a bounding volume hierarchy) — the last keeps
-    the large upper parts tight, where projected parallelepipeds grow.
+    along the parent's normals. A child's extent along a direction d is bounded two ways, both
+    rigorous, and the tighter is kept: its slabs projected on d (:func:`_slab_extent`), and
+    d·B for B the hull of the axis boxes around its leaves' enclosures (refitted bottom-up
+    like a bounding volume hierarchy) — the latter keeps the large upper parts tight, where
+    projected parallelepipeds grow.
     """
     n = recs.shape[0]
     out[:, :, :] = bounds
@@ -269,8 +270,7 @@ def _reduce(recs, children, dirs, bounds, oriented, out):
                     if int(recs[j, enc.FLAGS]) & enc.FLAG_EMPTY:
                         continue
                     ok = _inverse_transpose(dirs[j], inv_t)
-                    lo, hi = _slab_extent(d0, d1, d2, dirs[j], inv_t, ok, out[j], recs[j],
-                                          oriented)
+                    lo, hi = _slab_extent(d0, d1, d2, dirs[j], inv_t, ok, out[j], recs[j])
                     b_lo, b_hi = _box_dot(d0, d1, d2, hull_box[j])
                     r_lo, r_hi = iintersect(lo, hi, b_lo, b_hi)
                     if r_lo <= r_hi:
@@ -281,7 +281,7 @@ def _reduce(recs, children, dirs, bounds, oriented, out):
                     out[i, k, 0], out[i, k, 1] = lo, hi
         # the axis box around this part, for its parent
         ok = _inverse_transpose(dirs[i], inv_t)
-        _axis_box(dirs[i], inv_t, ok, out[i], recs[i], oriented, hull_box[i])
+        _axis_box(dirs[i], inv_t, ok, out[i], recs[i], hull_box[i])
         if children[i, 0] >= 0:
             c0, c1 = children[i, 0], children[i, 1]
             for j in range(3):
@@ -439,7 +439,7 @@ def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree
     flags |= _enclose_nodes(recs, oriented, dirs, unreduced)
     if options.reduce:
         bounds = np.empty_like(unreduced)
-        _reduce(recs, children, dirs, unreduced, oriented, bounds)
+        _reduce(recs, children, dirs, unreduced, bounds)
     else:
         bounds = unreduced
     leaf = children[:, 0] < 0
