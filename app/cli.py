@@ -358,6 +358,8 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:            # `paratrace ... | head`: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+    except OSError as err:             # an output file that cannot be written
+        print(f"paratrace: {err}", file=sys.stderr)
     return 2
 
 
