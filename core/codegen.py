@@ -34,6 +34,7 @@ import sys
 import tempfile
 import threading
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +45,10 @@ from numba import types
 from core import ops
 from core.autodiff import tangents
 from core.expr import Graph
+
+# The kernels are passed as first-class functions (POINT_FN, INTERVAL_FN) on purpose.
+warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
+                        category=numba.NumbaExperimentalFeatureWarning)
 
 #: Signature of the point kernel (value and both tangents of x, y, z).
 POINT_SIG = types.UniTuple(types.float64, 9)(types.float64, types.float64, types.float64[::1])

@@ -90,3 +90,47 @@ class TreeOptions:
     def names(cls) -> list[str]:
         """The option names, in order."""
         return [f.name for f in fields(cls)]
+
+
+@dataclass(frozen=True)
+class TraceOptions:
+    """How a ray meets the surface in a leaf (Sect. 4): Newton's iteration and its retries.
+
+    Attributes
+    ----------
+    max_iterations : int
+        Newton steps per start point (Fig. 11 of the paper shows what stopping at two costs).
+    newton_tolerance : float
+        A hit is converged when the residual ``|s(u,v) - o - t d|`` (max norm) is at most this
+        times ``(size + |s|)``, size the surface's size: relative 1e-12 by default.
+    retry_depth : int
+        Where Newton fails in a leaf the ray's enclosure test could not exclude, the leaf's
+        domain is split for this ray (quarters, enclosed afresh) down to this many levels, and
+        Newton restarts in every sub-part the ray enters — so that a grazing ray never settles
+        on a farther root (DESIGN.md "Intersection"). 0 turns retries off.
+    slab_pad : float
+        Relative padding of the slabs in the ray test, covering the rounding of m·o.
+    """
+
+    max_iterations: int = 10
+    newton_tolerance: float = 1e-12
+    retry_depth: int = 3
+    slab_pad: float = 1e-12
+
+    def __post_init__(self):
+        if not 1 <= self.max_iterations <= 1000:
+            raise ValueError(f"max_iterations must be in 1..1000, got {self.max_iterations!r}")
+        if not 0 < self.newton_tolerance < 1:
+            raise ValueError(f"newton_tolerance must be in (0, 1), got "
+                             f"{self.newton_tolerance!r}")
+        if not 0 <= self.retry_depth <= 8:
+            raise ValueError(f"retry_depth must be in 0..8, got {self.retry_depth!r}")
+        if not 0 <= self.slab_pad < 1e-3:
+            raise ValueError(f"slab_pad must be in [0, 1e-3), got {self.slab_pad!r}")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]

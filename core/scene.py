@@ -296,3 +296,204 @@ def camera_from_dict(table, source=None) -> Camera:
         raise SceneError("up is parallel to the viewing direction (or zero)", source=source,
                          field="camera.up")
     return Camera(pos, at, up, fov)
+
+
+# -- scenes ------------------------------------------------------------------------------
+
+_SCENE_KEYS = ("camera", "render", "surface", "light")
+_RENDER_KEYS = ("width", "height", "samples", "max_bounces", "background")
+_PLACED_KEYS = ("file", "color", "back_color", "mirror", "translate", "params")
+_LIGHT_KEYS = ("position", "intensity", "shadows")
+
+#: Direction (from the centre) of the camera that frames a surface without a ``[camera]``.
+DEFAULT_VIEW = (1.0, -2.0, 1.2)
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """The ``[render]`` table (DESIGN.md "Scene files")."""
+
+    width: int = 640
+    height: int = 480
+    samples: int = 1
+    max_bounces: int = 2
+    background: tuple[float, float, float] = (0.2, 0.3, 0.6)
+
+
+@dataclass(frozen=True)
+class Light:
+    """A point light; ``shadows`` asks for shadow rays toward it."""
+
+    position: tuple[float, float, float]
+    intensity: float = 1.0
+    shadows: bool = False
+
+
+@dataclass
+class PlacedSurface:
+    """A surface in a scene, with its material and placement."""
+
+    surface: Surface
+    color: tuple[float, float, float] = (0.9, 0.6, 0.3)
+    back_color: tuple[float, float, float] | None = None
+    mirror: float = 0.0
+    translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    params: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def back(self) -> tuple[float, float, float]:
+        """The back side's colour: given, else a cool tint of the front (visibly different)."""
+        if self.back_color is not None:
+            return self.back_color
+        c = self.color
+        return (0.35 * c[0] + 0.15, 0.35 * c[1] + 0.35, 0.35 * c[2] + 0.55)
+
+
+@dataclass
+class Scene:
+    """Surfaces, lights, a camera and render settings (DESIGN.md "Scene files").
+
+    A surface file or a sample name is a scene too: its own camera (or one that frames it
+    from :data:`DEFAULT_VIEW`), one light near the camera without shadows.
+    """
+
+    surfaces: list[PlacedSurface]
+    lights: list[Light]
+    camera: Camera | None
+    render: RenderSettings = field(default_factory=RenderSettings)
+    source: str | None = None
+
+    @property
+    def name(self) -> str:
+        if self.source and Path(self.source).parent != SAMPLE_DIR:
+            return Path(self.source).stem
+        return self.surfaces[0].surface.name if len(self.surfaces) == 1 else "scene"
+
+
+def load_scene(name_or_path: str | Path) -> Scene:
+    """A scene file, a surface file, or a sample surface's name, as a :class:`Scene`."""
+    path = resolve(name_or_path)
+    data = read_toml(path)
+    source = str(path)
+    if "surface" not in data and "light" not in data and "render" not in data:
+        s = surface_from_dict(data, source=source)
+        return Scene([PlacedSurface(s)], [], s.camera, RenderSettings(), source)
+    return scene_from_dict(data, path)
+
+
+def scene_from_dict(data: dict, path: Path | None = None) -> Scene:
+    """Validate a parsed scene table (files of ``[[surface]]`` are relative to ``path``)."""
+    source = str(path) if path else None
+    check_keys(data, _SCENE_KEYS, source=source)
+    camera = camera_from_dict(data["camera"], source) if "camera" in data else None
+    render = _render_settings(data.get("render", {}), source)
+    tables = data.get("surface", [])
+    if not isinstance(tables, list) or not tables:
+        raise SceneError("a scene needs at least one [[surface]]", source=source,
+                         field="surface")
+    surfaces = [_placed(t, k, path) for k, t in enumerate(tables)]
+    lights = data.get("light", [])
+    if not isinstance(lights, list):
+        raise SceneError("must be a list of [[light]] tables", source=source, field="light")
+    return Scene(surfaces, [_light(t, k, source) for k, t in enumerate(lights)], camera,
+                 render, source)
+
+
+def _integer(value, name, lo, hi, source) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise SceneError(f"must be an integer, got {value!r}", source=source, field=name)
+    if not lo <= value <= hi:
+        raise SceneError(f"{value} is not in {lo}..{hi}", source=source, field=name)
+    return value
+
+
+def _unit_interval(value, name, source) -> float:
+    x = constant(value, name, source)
+    if not 0.0 <= x <= 1.0:
+        raise SceneError(f"{x} is not in [0, 1]", source=source, field=name)
+    return x
+
+
+def _color(value, name, source) -> tuple[float, float, float]:
+    c = vector3(value, name, source)
+    if not all(0.0 <= x <= 1.0 for x in c):
+        raise SceneError("colour components must be in [0, 1]", source=source, field=name)
+    return c
+
+
+def _render_settings(table, source) -> RenderSettings:
+    if not isinstance(table, dict):
+        raise SceneError("must be a table", source=source, field="render")
+    check_keys(table, _RENDER_KEYS, source=source, prefix="render.")
+    d = RenderSettings()
+    return RenderSettings(
+        _integer(table.get("width", d.width), "render.width", 1, 16384, source),
+        _integer(table.get("height", d.height), "render.height", 1, 16384, source),
+        _integer(table.get("samples", d.samples), "render.samples", 1, 256, source),
+        _integer(table.get("max_bounces", d.max_bounces), "render.max_bounces", 0, 16, source),
+        _color(table.get("background", list(d.background)), "render.background", source))
+
+
+def _placed(table, k: int, path: Path | None) -> PlacedSurface:
+    source = str(path) if path else None
+    prefix = f"surface[{k}]."
+    if not isinstance(table, dict):
+        raise SceneError("must be a table", source=source, field=f"surface[{k}]")
+    inline = {key: table[key] for key in table if key not in _PLACED_KEYS}
+    if "file" in table:
+        if inline:
+            key = next(iter(inline))
+            close = difflib.get_close_matches(key, list(_PLACED_KEYS), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else \
+                " (give either file or the formulas inline, not both)"
+            raise SceneError(f"unknown key{hint}", source=source, field=prefix + key)
+        if not isinstance(table["file"], str):
+            raise SceneError("must be a string", source=source, field=prefix + "file")
+        target = Path(table["file"])
+        if path is not None and not target.is_absolute() and not target.exists():
+            target = path.parent / target
+        if not target.is_file() and table["file"] in sample_names():
+            target = SAMPLE_DIR / f"{table['file']}.toml"
+        if not target.is_file():
+            raise SceneError(f"no such surface file '{table['file']}'", source=source,
+                             field=prefix + "file")
+        surface = load_surface(target)
+    else:
+        try:
+            surface = surface_from_dict(inline, source=source)
+        except SceneError as err:
+            raise SceneError(err.message, source=source,
+                             field=prefix + (err.field or "")) from None
+    color = _color(table.get("color", [0.9, 0.6, 0.3]), prefix + "color", source)
+    back = _color(table["back_color"], prefix + "back_color", source) \
+        if "back_color" in table else None
+    mirror = _unit_interval(table.get("mirror", 0.0), prefix + "mirror", source)
+    translate = vector3(table.get("translate", [0, 0, 0]), prefix + "translate", source)
+    overrides = table.get("params", {})
+    if not isinstance(overrides, dict):
+        raise SceneError("must be a table", source=source, field=prefix + "params")
+    params = {}
+    for name, value in overrides.items():
+        if name not in surface.params:
+            close = difflib.get_close_matches(name, list(surface.params), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise SceneError(f"unknown parameter{hint}", source=source,
+                             field=f"{prefix}params.{name}")
+        params[name] = constant(value, f"{prefix}params.{name}", source)
+    return PlacedSurface(surface, color, back, mirror, translate, params)
+
+
+def _light(table, k: int, source) -> Light:
+    prefix = f"light[{k}]."
+    if not isinstance(table, dict):
+        raise SceneError("must be a table", source=source, field=f"light[{k}]")
+    check_keys(table, _LIGHT_KEYS, source=source, prefix=prefix)
+    if "position" not in table:
+        raise SceneError("missing", source=source, field=prefix + "position")
+    intensity = constant(table.get("intensity", 1.0), prefix + "intensity", source)
+    if not intensity >= 0:
+        raise SceneError("must be >= 0", source=source, field=prefix + "intensity")
+    shadows = table.get("shadows", False)
+    if not isinstance(shadows, bool):
+        raise SceneError("must be true or false", source=source, field=prefix + "shadows")
+    return Light(vector3(table["position"], prefix + "position", source), intensity, shadows)

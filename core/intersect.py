@@ -1,0 +1,422 @@
+"""Ray–surface intersection: nearest-first traversal of the tree, Newton in the leaves (Sect. 4).
+
+A ray ``o + t d`` descends the tree from the root, following only the nodes whose enclosure
+(three slabs, :mod:`core.enclosure`) it enters, the nearer child first, and skipping nodes
+that begin beyond the best hit so far. In a leaf it intersects the leaf's parallelogram
+``s0 + a s_u + b s_v`` (the tangent-plane approximation at the centre) for the start
+``(u0 + a, v0 + b, t)``, then iterates Newton–Raphson on
+
+    F(u, v, t) = s(u, v) - o - t d,    J = [s_u, s_v, -d],
+
+drawing (u, v) back into the leaf's domain after every step (``clamp_to_part``; the paper's
+"drawing back all values to the parameter domain"). A hit counts only when the residual is
+below :attr:`core.config.TraceOptions.newton_tolerance` relative to the surface's size, with t
+in the ray's range.
+
+Grazing rays are the trap (DESIGN.md): where the iteration fails in a leaf the ray's enclosure
+test could not exclude, the leaf is split for this ray — its quarters enclosed afresh with the
+interval kernel, down to ``retry_depth`` levels — and Newton restarts in every sub-part the ray
+enters, before the ray moves on. The retries are counted.
+
+Everything per ray is numba code without allocation: the traversal stack and the retry stack
+are fixed-size arrays allocated once per chunk of rays (:data:`CHUNK`), and the rays of an
+image run in parallel over chunks.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import prange, types
+
+from core import enclosure as enc
+from core.codegen import INTERVAL_FN, POINT_FN
+
+#: Rays per parallel work item (its stacks are allocated once).
+CHUNK = 64
+#: Traversal stack size: a near-first depth-first walk needs at most one entry per level
+#: plus one.
+STACK = 128
+#: Retry stack size (sub-parts waiting), enough for ``retry_depth <= 8`` with 4-way splits.
+RETRY_STACK = 64
+
+#: How far (in leaf widths) Newton's iterate may leave its leaf before it is drawn back.
+MARGIN = 0.5
+
+#: Result fields per ray (columns of the ``hits`` array).
+T, U, V, NX, NY, NZ = 0, 1, 2, 3, 4, 5
+HIT_FIELDS = 6
+#: Counters per ray (columns of the ``counts`` array).
+ITERATIONS, NODES, RETRIES, FAILURES = 0, 1, 2, 3
+COUNT_FIELDS = 4
+
+_JIT = {"cache": True, "error_model": "numpy"}
+
+
+@numba.njit(inline="always", **_JIT)
+def _enter(dirs, slabs, i, o0, o1, o2, d0, d1, d2, pad):
+    """``(t0, t1)``: the ray's parameter range inside node i's slabs (t0 > t1: missed)."""
+    t0 = -math.inf
+    t1 = math.inf
+    for k in range(3):
+        m0, m1, m2 = dirs[i, k, 0], dirs[i, k, 1], dirs[i, k, 2]
+        lo = slabs[i, k, 0]
+        hi = slabs[i, k, 1]
+        if not lo <= hi:                 # an empty part
+            return math.inf, -math.inf
+        mo = m0 * o0 + m1 * o1 + m2 * o2
+        md = m0 * d0 + m1 * d1 + m2 * d2
+        e = pad * (abs(mo) + abs(lo) + abs(hi)) + 1e-300
+        lo -= e
+        hi += e
+        if md == 0.0:
+            if mo < lo or mo > hi:
+                return math.inf, -math.inf
+            continue
+        a = (lo - mo) / md
+        b = (hi - mo) / md
+        if a > b:
+            a, b = b, a
+        if a > t0:
+            t0 = a
+        if b < t1:
+            t1 = b
+        if t0 > t1:
+            return t0, t1
+    return t0, t1
+
+
+@numba.njit(inline="always", **_JIT)
+def _clamp(x, lo, hi):
+    return lo if x < lo else (hi if x > hi else x)
+
+
+@numba.njit(**_JIT)
+def _start(s0, s1, s2, a0, a1, a2, b0, b1, b2, u0, v0, o0, o1, o2, d0, d1, d2):
+    """Intersect the ray with the parallelogram s0 + a·s_u + b·s_v: ``(u0 + a, v0 + b, t)``.
+
+    Cramer's rule on [s_u, s_v, -d] (a, b, t) = o - s0; a ray parallel to the plane starts
+    at the centre, at the t nearest to s0.
+    """
+    r0, r1, r2 = o0 - s0, o1 - s1, o2 - s2
+    # det [a, b, -d] = -a·(b × d); with c = b × d and e = a × r:
+    # a' = -r·c / det, b' = -d·e / det, t = -b·e / det
+    c0, c1, c2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0
+    det = -(a0 * c0 + a1 * c1 + a2 * c2)
+    scale = (abs(a0) + abs(a1) + abs(a2)) * (abs(b0) + abs(b1) + abs(b2))
+    if not abs(det) > 1e-14 * scale:
+        return u0, v0, -(r0 * d0 + r1 * d1 + r2 * d2)
+    e0, e1, e2 = a1 * r2 - a2 * r1, a2 * r0 - a0 * r2, a0 * r1 - a1 * r0
+    da = -(r0 * c0 + r1 * c1 + r2 * c2) / det
+    db = -(e0 * d0 + e1 * d1 + e2 * d2) / det
+    dt = -(e0 * b0 + e1 * b1 + e2 * b2) / det
+    if not (math.isfinite(da) and math.isfinite(db) and math.isfinite(dt)):
+        return u0, v0, -(r0 * d0 + r1 * d1 + r2 * d2)
+    return u0 + da, v0 + db, dt
+
+
+@numba.njit(**_JIT)
+def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter,
+            tol, out):
+    """Newton on F = s(u,v) - o - t d, clamped to the part. Returns (converged, steps);
+    ``out`` gets (t, u, v, n) of the last evaluated point (n = s_u × s_v).
+
+    Converged: ``max |F| <= tol[0] (tol[1] + max |s|)``, tol = (relative tolerance, size).
+    """
+    u = _clamp(u, u_lo, u_hi)
+    v = _clamp(v, v_lo, v_hi)
+    steps = 0
+    converged = False
+    for it in range(max_iter + 1):
+        q = point(u, v, p)
+        f0 = q[0] - o0 - t * d0
+        f1 = q[3] - o1 - t * d1
+        f2 = q[6] - o2 - t * d2
+        a0, a1, a2 = q[1], q[4], q[7]           # s_u
+        b0, b1, b2 = q[2], q[5], q[8]           # s_v
+        size = max(abs(q[0]), abs(q[3]), abs(q[6]))
+        if max(abs(f0), abs(f1), abs(f2)) <= tol[0] * (tol[1] + size):
+            converged = True
+            break
+        if it == max_iter:
+            break
+        # solve [s_u, s_v, -d] (du, dv, dt) = -F by Cramer's rule
+        c0, c1, c2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0
+        det = -(a0 * c0 + a1 * c1 + a2 * c2)
+        if not abs(det) > 0.0 or not math.isfinite(det):
+            break
+        r0, r1, r2 = -f0, -f1, -f2
+        e0, e1, e2 = a1 * r2 - a2 * r1, a2 * r0 - a0 * r2, a0 * r1 - a1 * r0
+        du = -(r0 * c0 + r1 * c1 + r2 * c2) / det
+        dv = -(e0 * d0 + e1 * d1 + e2 * d2) / det
+        dt = -(e0 * b0 + e1 * b1 + e2 * b2) / det
+        if not (math.isfinite(du) and math.isfinite(dv) and math.isfinite(dt)):
+            break
+        u = _clamp(u + du, u_lo, u_hi)
+        v = _clamp(v + dv, v_lo, v_hi)
+        t += dt
+        steps += 1
+    out[T], out[U], out[V] = t, u, v
+    out[NX] = a1 * b2 - a2 * b1
+    out[NY] = a2 * b0 - a0 * b2
+    out[NZ] = a0 * b1 - a1 * b0
+    return converged, steps
+
+
+@numba.njit(**_JIT)
+def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, dom, depth_max,
+           max_iter, tol, pad, any_hit, sub, rec, m, b, trial, best, counts):
+    """Split a leaf for one ray and restart Newton in every sub-part the ray enters.
+
+    ``dom``: the leaf's (u_lo, u_hi, v_lo, v_hi). Returns the new best t (``best`` holds its
+    hit fields) — unchanged when no sub-part yields a converged hit nearer than ``best_t``.
+    """
+    top = 0
+    u_lo, u_hi, v_lo, v_hi = dom[0], dom[1], dom[2], dom[3]
+    um = 0.5 * u_lo + 0.5 * u_hi
+    vm = 0.5 * v_lo + 0.5 * v_hi
+    for q in range(4):                    # the four quarters, depth 1
+        sub[top, 0] = u_lo if q % 2 == 0 else um
+        sub[top, 1] = um if q % 2 == 0 else u_hi
+        sub[top, 2] = v_lo if q < 2 else vm
+        sub[top, 3] = vm if q < 2 else v_hi
+        sub[top, 4] = 1.0
+        top += 1
+    while top > 0:
+        top -= 1
+        a_lo, a_hi, c_lo, c_hi, depth = (sub[top, 0], sub[top, 1], sub[top, 2], sub[top, 3],
+                                         sub[top, 4])
+        counts[RETRIES] += 1
+        enc.part_record(point, interval, a_lo, a_hi, c_lo, c_hi, p, rec)
+        if int(rec[enc.FLAGS]) & enc.FLAG_EMPTY:
+            continue
+        enc.directions(rec, True, m)
+        enc.slabs(rec, m, True, b)
+        # the ray against this sub-part's enclosure (b is one node's slabs)
+        t0 = -math.inf
+        t1 = math.inf
+        for k in range(3):
+            lo, hi = b[k, 0], b[k, 1]
+            mo = m[k, 0] * o0 + m[k, 1] * o1 + m[k, 2] * o2
+            md = m[k, 0] * d0 + m[k, 1] * d1 + m[k, 2] * d2
+            e = pad * (abs(mo) + abs(lo) + abs(hi)) + 1e-300
+            lo -= e
+            hi += e
+            if not lo <= hi:
+                t0, t1 = math.inf, -math.inf
+                break
+            if md == 0.0:
+                if mo < lo or mo > hi:
+                    t0, t1 = math.inf, -math.inf
+                    break
+                continue
+            x = (lo - mo) / md
+            y = (hi - mo) / md
+            if x > y:
+                x, y = y, x
+            t0 = max(t0, x)
+            t1 = min(t1, y)
+        counts[NODES] += 1
+        if t0 > t1 or t0 > best_t or t1 < tmin:
+            continue
+        u, v, t = _start(rec[enc.P0], rec[enc.P0 + 1], rec[enc.P0 + 2], rec[enc.TU],
+                         rec[enc.TU + 1], rec[enc.TU + 2], rec[enc.TV], rec[enc.TV + 1],
+                         rec[enc.TV + 2], 0.5 * a_lo + 0.5 * a_hi, 0.5 * c_lo + 0.5 * c_hi,
+                         o0, o1, o2, d0, d1, d2)
+        ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, a_lo, a_hi, c_lo, c_hi,
+                            max_iter, tol, trial)
+        counts[ITERATIONS] += steps
+        if ok and tmin <= trial[T] < best_t:
+            best_t = trial[T]
+            best[:] = trial
+            if any_hit:
+                return best_t
+            continue
+        if not ok:
+            counts[FAILURES] += 1
+        if depth < depth_max and top + 4 <= sub.shape[0]:
+            am = 0.5 * a_lo + 0.5 * a_hi
+            cm = 0.5 * c_lo + 0.5 * c_hi
+            if am > a_lo and cm > c_lo:
+                for q in range(4):
+                    sub[top, 0] = a_lo if q % 2 == 0 else am
+                    sub[top, 1] = am if q % 2 == 0 else a_hi
+                    sub[top, 2] = c_lo if q < 2 else cm
+                    sub[top, 3] = cm if q < 2 else c_hi
+                    sub[top, 4] = depth + 1.0
+                    top += 1
+    return best_t
+
+
+@numba.njit(**_JIT)
+def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
+              o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
+              stack, tstack, sub, rec, m, b, trial, best, counts):
+    """The nearest hit of one ray (``best``, t = inf for a miss); counters added to
+    ``counts``. With ``any_hit``, the first hit found in [tmin, tmax) (shadow rays)."""
+    best[T] = math.inf
+    best_t = tmax
+    t0, t1 = _enter(dirs, slabs, 0, o0, o1, o2, d0, d1, d2, pad)
+    counts[NODES] += 1
+    if t0 > t1 or t1 < tmin or t0 > best_t:
+        return False
+    stack[0] = 0
+    tstack[0] = t0
+    top = 1
+    found = False
+    while top > 0:
+        top -= 1
+        i = stack[top]
+        if tstack[top] > best_t:
+            continue
+        c = children[i, 0]
+        if c >= 0:
+            # both children's ranges; push the farther first so the nearer is popped next
+            a0, a1 = _enter(dirs, slabs, c, o0, o1, o2, d0, d1, d2, pad)
+            b0, b1 = _enter(dirs, slabs, c + 1, o0, o1, o2, d0, d1, d2, pad)
+            counts[NODES] += 2
+            hit_a = a0 <= a1 and a1 >= tmin and a0 <= best_t
+            hit_b = b0 <= b1 and b1 >= tmin and b0 <= best_t
+            if hit_a and hit_b:
+                if a0 <= b0:
+                    stack[top], tstack[top] = c + 1, b0
+                    stack[top + 1], tstack[top + 1] = c, a0
+                else:
+                    stack[top], tstack[top] = c, a0
+                    stack[top + 1], tstack[top + 1] = c + 1, b0
+                top += 2
+            elif hit_a:
+                stack[top], tstack[top] = c, a0
+                top += 1
+            elif hit_b:
+                stack[top], tstack[top] = c + 1, b0
+                top += 1
+            continue
+        # a leaf: Newton from its parallelogram
+        k = leaf_index[i]
+        u_lo, u_hi, v_lo, v_hi = domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3]
+        # Newton may leave the leaf by MARGIN of its widths (within the surface's domain):
+        # any converged root is a true hit, and every nearer root lies in a leaf that the
+        # traversal still visits, so the nearest hit is found all the same.
+        hu = MARGIN * (u_hi - u_lo)
+        hv = MARGIN * (v_hi - v_lo)
+        e_lo, e_hi = max(domain[0, 0], u_lo - hu), min(domain[0, 1], u_hi + hu)
+        f_lo, f_hi = max(domain[0, 2], v_lo - hv), min(domain[0, 3], v_hi + hv)
+        u, v, t = _start(approx[k, 0], approx[k, 1], approx[k, 2], approx[k, 3],
+                         approx[k, 4], approx[k, 5], approx[k, 6], approx[k, 7],
+                         approx[k, 8], 0.5 * u_lo + 0.5 * u_hi, 0.5 * v_lo + 0.5 * v_hi,
+                         o0, o1, o2, d0, d1, d2)
+        ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
+                            max_iter, tol, trial)
+        counts[ITERATIONS] += steps
+        if ok and tmin <= trial[T] < best_t:
+            best_t = trial[T]
+            best[:] = trial
+            found = True
+            if any_hit:
+                return True
+            continue
+        if ok:
+            continue                     # converged outside the ray's range
+        counts[FAILURES] += 1
+        if retry_depth > 0:
+            new_t = _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t,
+                           domain[i], retry_depth, max_iter, tol, pad, any_hit, sub, rec, m,
+                           b, trial, best, counts)
+            if new_t < best_t:
+                best_t = new_t
+                found = True
+                if any_hit:
+                    return True
+    return found
+
+
+_TRACE_SIG = types.void(
+    POINT_FN, INTERVAL_FN, types.float64[::1],
+    types.float64[:, ::1], types.float64[:, :, ::1], types.float64[:, :, ::1],
+    types.int32[:, ::1], types.int32[::1], types.float64[:, ::1],
+    types.float64[:, ::1], types.float64[:, ::1], types.float64[::1], types.float64[::1],
+    types.boolean, types.int64, types.float64[::1], types.int64, types.float64,
+    types.float64[:, ::1], types.int64[:, ::1])
+
+
+@numba.njit(_TRACE_SIG, parallel=True, **_JIT)
+def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
+           origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
+           hits, counts):
+    n = origins.shape[0]
+    chunks = (n + CHUNK - 1) // CHUNK
+    for c in prange(chunks):
+        stack = np.empty(STACK, np.int64)
+        tstack = np.empty(STACK)
+        sub = np.empty((RETRY_STACK, 5))
+        rec = np.empty(enc.RECORD)
+        m = np.empty((3, 3))
+        b = np.empty((3, 2))
+        trial = np.empty(HIT_FIELDS)
+        best = np.empty(HIT_FIELDS)
+        cnt = np.zeros(COUNT_FIELDS, np.int64)
+        for r in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
+            cnt[:] = 0
+            trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
+                      origins[r, 0], origins[r, 1], origins[r, 2], directions[r, 0],
+                      directions[r, 1], directions[r, 2], tmin[r], tmax[r], any_hit, max_iter,
+                      tol, retry_depth, pad, stack, tstack, sub, rec, m, b, trial, best, cnt)
+            hits[r, :] = best
+            if not best[T] < math.inf:
+                hits[r, 1:] = math.nan
+            counts[r, :] = cnt
+
+
+def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=None,
+          any_hit: bool = False):
+    """Intersect rays with one surface's tree.
+
+    Parameters
+    ----------
+    tree : core.tree.Tree
+    kernels : core.codegen.Kernels of the same surface
+    origins, directions : (n, 3) arrays (directions need not be unit; t is in their units)
+    tmin, tmax : scalars or (n,) arrays, the ray's range
+    options : core.config.TraceOptions
+    any_hit : stop at the first hit in range (shadow rays)
+
+    Returns
+    -------
+    hits : (n, 6) float64 — t (inf for a miss), u, v and the unnormalised normal s_u × s_v
+        (NaN for a miss)
+    counts : (n, 4) int64 — Newton iterations, nodes visited, retried sub-parts, failed
+        Newton runs
+
+    Examples
+    --------
+    >>> from core.scene import load_surface
+    >>> from core.tree import build_tree
+    >>> s = load_surface("sphere")
+    >>> hits, counts = trace(build_tree(s), s.kernels(), [[0, -5, 0]], [[0, 1, 0]])
+    >>> round(float(hits[0, 0]), 12)
+    4.0
+    """
+    from core.config import TraceOptions
+
+    options = options or TraceOptions()
+    o = np.ascontiguousarray(np.atleast_2d(np.asarray(origins, dtype=np.float64)))
+    d = np.ascontiguousarray(np.atleast_2d(np.asarray(directions, dtype=np.float64)))
+    o, d = np.broadcast_arrays(o, d)
+    o, d = np.ascontiguousarray(o), np.ascontiguousarray(d)
+    n = len(d)
+    lo = np.empty(n)
+    lo[:] = tmin
+    hi = np.empty(n)
+    hi[:] = tmax
+    hits = np.empty((n, HIT_FIELDS))
+    counts = np.empty((n, COUNT_FIELDS), np.int64)
+    p = tree.params if tree.params.size else np.zeros(1)
+    tol = np.array([options.newton_tolerance, tree.scale])
+    _trace(kernels.point, kernels.interval, np.ascontiguousarray(p, dtype=np.float64),
+           tree.domain, tree.directions, tree.slabs, tree.children, tree.leaf_index,
+           tree.approx, o, d, lo, hi, bool(any_hit), int(options.max_iterations),
+           tol, int(options.retry_depth), float(options.slab_pad), hits, counts)
+    return hits, counts
