@@ -129,6 +129,9 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
     v = _clamp(v, v_lo, v_hi)
     steps = 0
     converged = False
+    prev = math.inf
+    worse = 0
+    pinned = 0
     for it in range(max_iter + 1):
         q = point(u, v, p)
         f0 = q[0] - o0 - t * d0
@@ -137,10 +140,17 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
         a0, a1, a2 = q[1], q[4], q[7]           # s_u
         b0, b1, b2 = q[2], q[5], q[8]           # s_v
         size = max(abs(q[0]), abs(q[3]), abs(q[6]))
-        if max(abs(f0), abs(f1), abs(f2)) <= tol[0] * (tol[1] + size):
+        res = max(abs(f0), abs(f1), abs(f2))
+        if res <= tol[0] * (tol[1] + size):
             converged = True
             break
         if it == max_iter:
+            break
+        # fail fast: the residual grew twice in a row, or the iterate was drawn back to the
+        # part's border twice in a row (the root, if any, lies outside: another leaf has it)
+        worse = worse + 1 if res >= prev else 0
+        prev = res
+        if worse >= 2 or pinned >= 2:
             break
         # solve [s_u, s_v, -d] (du, dv, dt) = -F by Cramer's rule
         c0, c1, c2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0
@@ -154,8 +164,11 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
         dt = -(e0 * b0 + e1 * b1 + e2 * b2) / det
         if not (math.isfinite(du) and math.isfinite(dv) and math.isfinite(dt)):
             break
-        u = _clamp(u + du, u_lo, u_hi)
-        v = _clamp(v + dv, v_lo, v_hi)
+        un = u + du
+        vn = v + dv
+        u = _clamp(un, u_lo, u_hi)
+        v = _clamp(vn, v_lo, v_hi)
+        pinned = pinned + 1 if (u != un or v != vn) else 0
         t += dt
         steps += 1
     out[T], out[U], out[V] = t, u, v

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
-from numba import types
+from numba import prange, types
 
 from core import enclosure as enc
 from core.codegen import INTERVAL_FN, POINT_FN
@@ -68,13 +68,30 @@ _SUBDIVIDE_SIG = types.Tuple((
     types.float64, types.int64, types.float64, types.float64, types.int64)
 
 
+@numba.njit(parallel=True, **_JIT)
+def _records(point, interval, p, domain, recs, crit, lo, hi):
+    """Records (:func:`core.enclosure.part_record`) and criteria of nodes lo..hi-1, in
+    parallel: ``crit[i] = (ratio, size, growth_u, growth_v)``."""
+    for i in prange(lo, hi):
+        rec = recs[i]
+        enc.part_record(point, interval, domain[i, 0], domain[i, 1], domain[i, 2],
+                        domain[i, 3], p, rec)
+        ratio, corner, gu, gv = enc.corner_ratio(rec)
+        crit[i, 0] = ratio
+        crit[i, 1] = corner if math.isfinite(corner) else _box_diagonal(rec)
+        crit[i, 2] = gu
+        crit[i, 3] = gv
+
+
 @numba.njit(_SUBDIVIDE_SIG, **_JIT)
 def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_wv,
                max_parts):
-    """Top-down build (Sect. 4), breadth first. Returns the trimmed arrays and the count."""
+    """Top-down build (Sect. 4), one level at a time: the parts of a level are enclosed in
+    parallel, then halved in order (breadth first). Returns the trimmed arrays."""
     cap = 64
     domain = np.empty((cap, 4))
     recs = np.empty((cap, enc.RECORD))
+    crit = np.empty((cap, 4))
     parent = np.empty(cap, np.int32)
     level = np.empty(cap, np.int16)
     children = np.full((cap, 2), -1, np.int32)
@@ -85,46 +102,47 @@ def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_w
     root_wu = root[1] - root[0]
     root_wv = root[3] - root[2]
     n = 1
-    i = 0
-    while i < n:
-        u_lo, u_hi, v_lo, v_hi = domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3]
-        rec = recs[i]
-        enc.part_record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec)
-        f = int(rec[enc.FLAGS])
-        flags[i] = f
-        if f & enc.FLAG_EMPTY:
-            i += 1
-            continue
-        ratio, corner, gu, gv = enc.corner_ratio(rec)
-        size = corner if math.isfinite(corner) else _box_diagonal(rec)
-        if ratio <= tol or size <= min_size:
-            i += 1
-            continue
-        # Choose the direction: the larger growth of the corner boxes, else the wider side
-        wu = (u_hi - u_lo) / root_wu if root_wu > 0 else 0.0
-        wv = (v_hi - v_lo) / root_wv if root_wv > 0 else 0.0
-        if math.isfinite(gu) and math.isfinite(gv) and (gu > 0.0 or gv > 0.0) \
-                and (ratio < math.inf):
-            split_u = gu >= gv
-        else:
-            split_u = wu >= wv
-        can_u = 0.5 * (u_hi - u_lo) >= min_wu and u_lo < 0.5 * u_lo + 0.5 * u_hi < u_hi
-        can_v = 0.5 * (v_hi - v_lo) >= min_wv and v_lo < 0.5 * v_lo + 0.5 * v_hi < v_hi
-        if split_u and not can_u:
-            split_u = False
-        elif not split_u and not can_v:
-            split_u = True
-        if (split_u and not can_u) or (not split_u and not can_v):
-            flags[i] |= LIMIT_WIDTH
-        elif level[i] >= max_depth:
-            flags[i] |= LIMIT_DEPTH
-        elif n + 2 > max_parts:
-            flags[i] |= LIMIT_PARTS
-        else:
+    first = 0
+    while first < n:
+        last = n
+        _records(point, interval, p, domain, recs, crit, first, last)
+        for i in range(first, last):
+            f = int(recs[i, enc.FLAGS])
+            flags[i] = f
+            if f & enc.FLAG_EMPTY:
+                continue
+            ratio, size, gu, gv = crit[i, 0], crit[i, 1], crit[i, 2], crit[i, 3]
+            if ratio <= tol or size <= min_size:
+                continue
+            u_lo, u_hi, v_lo, v_hi = domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3]
+            # the direction: the larger growth of the corner boxes, else the wider side
+            wu = (u_hi - u_lo) / root_wu if root_wu > 0 else 0.0
+            wv = (v_hi - v_lo) / root_wv if root_wv > 0 else 0.0
+            if math.isfinite(gu) and math.isfinite(gv) and (gu > 0.0 or gv > 0.0) \
+                    and (ratio < math.inf):
+                split_u = gu >= gv
+            else:
+                split_u = wu >= wv
+            can_u = 0.5 * (u_hi - u_lo) >= min_wu and u_lo < 0.5 * u_lo + 0.5 * u_hi < u_hi
+            can_v = 0.5 * (v_hi - v_lo) >= min_wv and v_lo < 0.5 * v_lo + 0.5 * v_hi < v_hi
+            if split_u and not can_u:
+                split_u = False
+            elif not split_u and not can_v:
+                split_u = True
+            if (split_u and not can_u) or (not split_u and not can_v):
+                flags[i] |= LIMIT_WIDTH
+                continue
+            if level[i] >= max_depth:
+                flags[i] |= LIMIT_DEPTH
+                continue
+            if n + 2 > max_parts:
+                flags[i] |= LIMIT_PARTS
+                continue
             if n + 2 > cap:
                 cap *= 2
                 domain = _grow(domain, cap)
                 recs = _grow(recs, cap)
+                crit = _grow(crit, cap)
                 parent = _grow(parent, cap)
                 level = _grow(level, cap)
                 children = _grow(children, cap)
@@ -149,17 +167,17 @@ def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_w
             children[i, 0] = n
             children[i, 1] = n + 1
             n += 2
-        i += 1
+        first = last
     return (domain[:n].copy(), recs[:n].copy(), parent[:n].copy(), level[:n].copy(),
             children[:n].copy(), flags[:n].copy())
 
 
-@numba.njit(**_JIT)
+@numba.njit(parallel=True, **_JIT)
 def _enclose_nodes(recs, oriented, dirs, bounds):
     """Slab normals and unreduced slabs of every node (Sect. 2). Returns degenerate flags."""
     n = recs.shape[0]
     degenerate = np.zeros(n, np.uint8)
-    for i in range(n):
+    for i in prange(n):
         degenerate[i] = enc.directions(recs[i], oriented, dirs[i])
         enc.slabs(recs[i], dirs[i], oriented, bounds[i])
     return degenerate
@@ -244,8 +262,8 @@ def _axis_box(m, inv_t, ok, bounds, rec, out):
                                             1.0 if j == 2 else 0.0, m, inv_t, ok, bounds, rec)
 
 
-@numba.njit(**_JIT)
-def _reduce(recs, children, dirs, bounds, out):
+@numba.njit(parallel=True, **_JIT)
+def _reduce(recs, children, level, dirs, bounds, out):
     """Bottom-up reduction (Sect. 4), rounded outward.
 
     Each parent's slabs are cut to the hull of its children's (already reduced) enclosures
@@ -253,43 +271,56 @@ def _reduce(recs, children, dirs, bounds, out):
     rigorous, and the tighter is kept: its slabs projected on d (:func:`_slab_extent`), and
     d·B for B the hull of the axis boxes around its leaves' enclosures (refitted bottom-up
     like a bounding volume hierarchy) — the latter keeps the large upper parts tight, where
-    projected parallelepipeds grow.
+    projected parallelepipeds grow. The nodes of one level (contiguous, breadth first) are
+    reduced in parallel, the deepest level first.
     """
     n = recs.shape[0]
     out[:, :, :] = bounds
     hull_box = np.empty((n, 3, 2))
+    end = n
+    while end > 0:
+        start = end - 1
+        while start > 0 and level[start - 1] == level[end - 1]:
+            start -= 1
+        for i in prange(start, end):
+            _reduce_node(recs, children, dirs, out, hull_box, i)
+        end = start
+
+
+@numba.njit(**_JIT)
+def _reduce_node(recs, children, dirs, out, hull_box, i):
+    """Reduce node i from its children (see :func:`_reduce`) and set its axis box."""
     inv_t = np.empty((3, 3))
-    for i in range(n - 1, -1, -1):     # breadth-first order: children after parents
-        empty = int(recs[i, enc.FLAGS]) & enc.FLAG_EMPTY
-        if children[i, 0] >= 0 and not empty:
-            for k in range(3):
-                d0, d1, d2 = dirs[i, k, 0], dirs[i, k, 1], dirs[i, k, 2]
-                h_lo, h_hi = math.nan, math.nan
-                for c in range(2):
-                    j = children[i, c]
-                    if int(recs[j, enc.FLAGS]) & enc.FLAG_EMPTY:
-                        continue
-                    ok = _inverse_transpose(dirs[j], inv_t)
-                    lo, hi = _slab_extent(d0, d1, d2, dirs[j], inv_t, ok, out[j], recs[j])
-                    b_lo, b_hi = _box_dot(d0, d1, d2, hull_box[j])
-                    r_lo, r_hi = iintersect(lo, hi, b_lo, b_hi)
-                    if r_lo <= r_hi:
-                        lo, hi = r_lo, r_hi
-                    h_lo, h_hi = ihull(h_lo, h_hi, lo, hi)
-                lo, hi = iintersect(out[i, k, 0], out[i, k, 1], h_lo, h_hi)
-                if lo <= hi:
-                    out[i, k, 0], out[i, k, 1] = lo, hi
-        # the axis box around this part, for its parent
-        ok = _inverse_transpose(dirs[i], inv_t)
-        _axis_box(dirs[i], inv_t, ok, out[i], recs[i], hull_box[i])
-        if children[i, 0] >= 0:
-            c0, c1 = children[i, 0], children[i, 1]
-            for j in range(3):
-                h_lo, h_hi = ihull(hull_box[c0, j, 0], hull_box[c0, j, 1],
-                                   hull_box[c1, j, 0], hull_box[c1, j, 1])
-                lo, hi = iintersect(hull_box[i, j, 0], hull_box[i, j, 1], h_lo, h_hi)
-                if lo <= hi:
-                    hull_box[i, j, 0], hull_box[i, j, 1] = lo, hi
+    empty = int(recs[i, enc.FLAGS]) & enc.FLAG_EMPTY
+    if children[i, 0] >= 0 and not empty:
+        for k in range(3):
+            d0, d1, d2 = dirs[i, k, 0], dirs[i, k, 1], dirs[i, k, 2]
+            h_lo, h_hi = math.nan, math.nan
+            for c in range(2):
+                j = children[i, c]
+                if int(recs[j, enc.FLAGS]) & enc.FLAG_EMPTY:
+                    continue
+                ok = _inverse_transpose(dirs[j], inv_t)
+                lo, hi = _slab_extent(d0, d1, d2, dirs[j], inv_t, ok, out[j], recs[j])
+                b_lo, b_hi = _box_dot(d0, d1, d2, hull_box[j])
+                r_lo, r_hi = iintersect(lo, hi, b_lo, b_hi)
+                if r_lo <= r_hi:
+                    lo, hi = r_lo, r_hi
+                h_lo, h_hi = ihull(h_lo, h_hi, lo, hi)
+            lo, hi = iintersect(out[i, k, 0], out[i, k, 1], h_lo, h_hi)
+            if lo <= hi:
+                out[i, k, 0], out[i, k, 1] = lo, hi
+    # the axis box around this part, for its parent
+    ok = _inverse_transpose(dirs[i], inv_t)
+    _axis_box(dirs[i], inv_t, ok, out[i], recs[i], hull_box[i])
+    if children[i, 0] >= 0:
+        c0, c1 = children[i, 0], children[i, 1]
+        for j in range(3):
+            h_lo, h_hi = ihull(hull_box[c0, j, 0], hull_box[c0, j, 1],
+                               hull_box[c1, j, 0], hull_box[c1, j, 1])
+            lo, hi = iintersect(hull_box[i, j, 0], hull_box[i, j, 1], h_lo, h_hi)
+            if lo <= hi:
+                hull_box[i, j, 0], hull_box[i, j, 1] = lo, hi
 
 
 def surface_scale(kernels, u, v, params, n: int = 33) -> float:
@@ -439,7 +470,7 @@ def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree
     flags |= _enclose_nodes(recs, oriented, dirs, unreduced)
     if options.reduce:
         bounds = np.empty_like(unreduced)
-        _reduce(recs, children, dirs, unreduced, bounds)
+        _reduce(recs, children, level, dirs, unreduced, bounds)
     else:
         bounds = unreduced
     leaf = children[:, 0] < 0
