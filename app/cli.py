@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from app.files import atomic_output
-from core.config import ENCLOSURES, TreeOptions
+from core.config import ENCLOSURES, TraceOptions, TreeOptions
 from core.expr import FormulaError, Graph
 from core.scene import SceneError, Surface, load_surface, resolve, sample_names
 
@@ -94,7 +94,74 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a parameter value (may repeat)")
     add_tree_options(i)
     i.set_defaults(run=cmd_inspect)
+
+    r = sub.add_parser(
+        "render", help="ray-trace a scene to PNG or EXR, with statistics and a heatmap",
+        description="Ray-trace SCENE (a scene file, a surface file or a sample surface name): "
+        "the tree of enclosures leads every ray to small parts, where Newton's iteration finds "
+        "the hit (Sect. 4 of the paper). Only the effects the scene calls for are simulated.")
+    r.add_argument("scene", metavar="SCENE")
+    r.add_argument("-o", "--output", metavar="OUT.png|OUT.exr",
+                   help="the picture (PNG, 8-bit sRGB) or all channels (EXR, float); "
+                   "default: the scene's name with .png")
+    r.add_argument("--size", type=_size, metavar="WxH", help="image size (default: the "
+                   "scene's [render] size, 640x480)")
+    r.add_argument("--samples", type=_count_positive, metavar="N",
+                   help="rays per pixel (default: the scene's; > 1 antialiases)")
+    r.add_argument("--heatmap", metavar="OUT.png",
+                   help="Newton iterations per pixel, with a colour scale")
+    r.add_argument("--nodes-heatmap", metavar="OUT.png",
+                   help="tree nodes visited per pixel, with a colour scale")
+    r.add_argument("--stats", metavar="OUT.json", help="the statistics (DESIGN.md) as JSON")
+    r.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter value of the (first) surface (may repeat)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    add_tree_options(r)
+    add_trace_options(r)
+    r.set_defaults(run=cmd_render)
     return p
+
+
+def add_trace_options(p: argparse.ArgumentParser) -> None:
+    """The options of :class:`core.config.TraceOptions`, with its defaults."""
+    d = TraceOptions()
+    g = p.add_argument_group("iteration (Sect. 4)")
+    g.add_argument("--max-iterations", type=_count_positive, default=d.max_iterations,
+                   metavar="N", help=f"Newton steps per start (default {d.max_iterations})")
+    g.add_argument("--newton-tolerance", type=_positive, default=d.newton_tolerance,
+                   metavar="E", help="relative residual of a converged hit "
+                   f"(default {d.newton_tolerance:g})")
+    g.add_argument("--retry-depth", type=_count, default=d.retry_depth, metavar="N",
+                   help="levels a leaf is split for a ray whose iteration failed "
+                   f"(default {d.retry_depth}; 0: no retries)")
+
+
+def trace_options(args) -> TraceOptions:
+    """The :class:`TraceOptions` of parsed command-line options."""
+    names = [n for n in TraceOptions.names() if hasattr(args, n)]
+    try:
+        return TraceOptions(**{k: getattr(args, k) for k in names})
+    except ValueError as err:
+        raise UsageError(f"paratrace {args.command}: {err}") from None
+
+
+def _size(text: str) -> tuple[int, int]:
+    w, sep, h = text.lower().partition("x")
+    try:
+        size = int(w), int(h)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH such as 640x480, got '{text}'") \
+            from None
+    if not sep or not all(1 <= s <= 16384 for s in size):
+        raise argparse.ArgumentTypeError(f"expected WxH with sides in 1..16384, got '{text}'")
+    return size
+
+
+def _count_positive(text: str) -> int:
+    n = _count(text)
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return n
 
 
 def add_tree_options(p: argparse.ArgumentParser) -> None:
@@ -113,6 +180,10 @@ def add_tree_options(p: argparse.ArgumentParser) -> None:
                    f"(default {d.min_width:g})")
     g.add_argument("--max-parts", type=_count, default=d.max_parts, metavar="N",
                    help=f"limit: most parts in the tree (default {d.max_parts})")
+    g.add_argument("--singular-width", type=_nonnegative, default=d.singular_width,
+                   metavar="W", help="limit: parameter width, relative to the domain, below "
+                   f"which a part that stays unbounded is not halved (default "
+                   f"{d.singular_width:g})")
     g.add_argument("--enclosure", choices=ENCLOSURES, default=d.enclosure,
                    help=f"enclosure of a part (default {d.enclosure})")
     g.add_argument("--no-reduce", dest="reduce", action="store_false",
@@ -334,6 +405,69 @@ def cmd_inspect(args) -> int:
               f"{lv['volume_box_reduced']:13.4g} {ratio:8.3g}")
     if args.export:
         print(f"wrote {args.export}")
+    return 0
+
+
+def cmd_render(args) -> int:
+    from dataclasses import replace
+
+    from app import images
+    from core.render import prepare, render
+    from core.scene import load_scene
+
+    tree_opts, trace_opts = tree_options(args), trace_options(args)
+    scene = load_scene(args.scene)
+    output = args.output or f"{Path(scene.source or 'render').stem}.png"
+    if Path(output).suffix.lower() not in (".png", ".exr"):
+        raise UsageError(f"paratrace render: -o {output}: unsupported image format "
+                         f"'{Path(output).suffix}' (use .png or .exr)")
+    for path, option in ((output, "-o"), (args.heatmap, "--heatmap"),
+                         (args.nodes_heatmap, "--nodes-heatmap"), (args.stats, "--stats")):
+        if path:
+            _check_writable(path, option)
+    if args.param:
+        first = scene.surfaces[0]
+        values = _param_values(first.surface, _param_texts(args), "render")
+        first.params = dict(zip(first.surface.params, values.tolist(), strict=True))
+    width, height = args.size or (scene.render.width, scene.render.height)
+    samples = args.samples or scene.render.samples
+    scene.render = replace(scene.render, width=width, height=height, samples=samples)
+    prep = prepare(scene, tree_opts, trace_opts)
+    for tree in prep.trees:
+        for line in tree.limit_warnings():
+            print(f"paratrace: warning: {line}", file=sys.stderr)
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+        bar = tqdm(total=height, unit="rows", desc="render", leave=False, disable=None)
+
+    def progress(done, total):
+        if bar is not None:
+            bar.update(done - bar.n)
+
+    image = render(prep, progress=progress)
+    if bar is not None:
+        bar.close()
+    st = image.stats
+    data = {k: v for k, v in image.channels().items() if k not in ("R", "G", "B")}
+    images.write_image(output, image.rgb, data)
+    hit = image.surface_index >= 0
+    if args.heatmap:
+        images.write_heatmap(args.heatmap, image.iterations, mask=hit)
+    if args.nodes_heatmap:
+        images.write_heatmap(args.nodes_heatmap, image.nodes, mask=None,
+                             label="tree nodes visited per pixel")
+    if args.stats:
+        images.write_json(args.stats, st)
+    if not args.quiet:
+        print(f"{scene.name}: {width}x{height}x{samples}, {st['rays']} rays "
+              f"({st['primary_rays']} primary, {st['shadow_rays']} shadow, "
+              f"{st['reflection_rays']} reflection), {st['hits']} hits; "
+              f"{st['newton_iterations_per_hit']:.2f} Newton iterations per hit, "
+              f"{st['nodes_visited_per_ray']:.1f} nodes per ray; "
+              f"tree {st['leaves']} leaves, depth {st['tree_depth']}, "
+              f"built in {st['build_seconds']:.2f} s; traced in {st['trace_seconds']:.2f} s "
+              f"({st['rays_per_second'] / 1e6:.2f} M rays/s); wrote {output}")
     return 0
 
 

@@ -50,6 +50,11 @@ class TreeOptions:
         Limit: smallest parameter width of a part, relative to the root's width in u or v.
     max_parts : int
         Limit: most nodes (parts, inner ones included) of the tree.
+    singular_width : float
+        Limit: a part whose enclosure stays unbounded (a formula undefined or infinite in it,
+        as 1/u at u = 0) is not halved once both its parameter widths are below this share
+        of the root's. Without it, the parts along a singular line would multiply until
+        ``max_parts``.
     enclosure : str
         ``"parallelepiped"`` (Sect. 2) or ``"box"`` (axis-aligned interval box).
     reduce : bool
@@ -64,6 +69,7 @@ class TreeOptions:
     max_depth: int = 40
     min_width: float = 1e-10
     max_parts: int = 1_000_000
+    singular_width: float = 1e-3
     enclosure: str = "parallelepiped"
     reduce: bool = True
 
@@ -76,6 +82,8 @@ class TreeOptions:
             raise ValueError(f"max_depth must be in 0..60, got {self.max_depth!r}")
         if not 0 <= self.min_width < 1:
             raise ValueError(f"min_width must be in [0, 1), got {self.min_width!r}")
+        if not 0 <= self.singular_width < 1:
+            raise ValueError(f"singular_width must be in [0, 1), got {self.singular_width!r}")
         if not self.max_parts >= 1:
             raise ValueError(f"max_parts must be >= 1, got {self.max_parts!r}")
         if self.enclosure not in ENCLOSURES:

@@ -40,7 +40,9 @@ from core.interval import iadd, ihull, iintersect, imul, isub
 LIMIT_DEPTH = 16
 LIMIT_WIDTH = 32
 LIMIT_PARTS = 64
-LIMITS = {"max_depth": LIMIT_DEPTH, "min_width": LIMIT_WIDTH, "max_parts": LIMIT_PARTS}
+LIMIT_SINGULAR = 128
+LIMITS = {"max_depth": LIMIT_DEPTH, "min_width": LIMIT_WIDTH, "max_parts": LIMIT_PARTS,
+          "singular_width": LIMIT_SINGULAR}
 
 _JIT = {"cache": True, "error_model": "numpy"}
 
@@ -65,7 +67,7 @@ _SUBDIVIDE_SIG = types.Tuple((
     types.float64[:, ::1], types.float64[:, ::1], types.int32[::1], types.int16[::1],
     types.int32[:, ::1], types.uint8[::1]))(
     POINT_FN, INTERVAL_FN, types.float64[::1], types.float64[::1], types.float64,
-    types.float64, types.int64, types.float64, types.float64, types.int64)
+    types.float64, types.int64, types.float64, types.float64, types.int64, types.float64)
 
 
 @numba.njit(parallel=True, **_JIT)
@@ -85,7 +87,7 @@ def _records(point, interval, p, domain, recs, crit, lo, hi):
 
 @numba.njit(_SUBDIVIDE_SIG, **_JIT)
 def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_wv,
-               max_parts):
+               max_parts, singular_width):
     """Top-down build (Sect. 4), one level at a time: the parts of a level are enclosed in
     parallel, then halved in order (breadth first). Returns the trimmed arrays."""
     cap = 64
@@ -118,6 +120,9 @@ def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_w
             # the direction: the larger growth of the corner boxes, else the wider side
             wu = (u_hi - u_lo) / root_wu if root_wu > 0 else 0.0
             wv = (v_hi - v_lo) / root_wv if root_wv > 0 else 0.0
+            if ratio == math.inf and max(wu, wv) <= singular_width:
+                flags[i] |= LIMIT_SINGULAR      # a singularity: stays unbounded
+                continue
             if math.isfinite(gu) and math.isfinite(gv) and (gu > 0.0 or gv > 0.0) \
                     and (ratio < math.inf):
                 split_u = gu >= gv
@@ -462,7 +467,8 @@ def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree
         kernels.point, kernels.interval, pk, root, float(options.tolerance),
         float(options.min_size * scale), int(options.max_depth),
         float(options.min_width * (root[1] - root[0])),
-        float(options.min_width * (root[3] - root[2])), int(options.max_parts))
+        float(options.min_width * (root[3] - root[2])), int(options.max_parts),
+        float(options.singular_width))
     n = len(level)
     oriented = options.enclosure == "parallelepiped"
     dirs = np.empty((n, 3, 3))
