@@ -8,7 +8,7 @@ Examples
 --------
 >>> from core.config import TreeOptions
 >>> TreeOptions().tolerance
-0.25
+0.1
 >>> TreeOptions(tolerance=0.02, enclosure="box").enclosure
 'box'
 """
@@ -40,8 +40,11 @@ class TreeOptions:
     tolerance : float
         Largest ratio of corner-box size to part size of a leaf. The ratio falls linearly with
         the part's size, so halving the tolerance multiplies the leaves of a smooth surface by
-        about 4 (``benchmarks/tree.py``). The default gives the paper's
-        sizes: about 400 leaves for the rain drop (paper: 420), 6300 for the cycloid (3437).
+        about 4 (``benchmarks/tree.py``). The default is chosen for the
+        tracer: at 0.1 Newton needs about 3.2 steps per hit to a relative 1e-12 and rarely
+        fails (rain drop 2872 leaves, cycloid 28540); at 0.25 (close to the paper's 420 and
+        3437 parts) failed iterations and their retries make tracing 3-4 times slower
+        (``benchmarks/trace.py``).
     min_size : float
         Corner-box size, relative to the surface's size, below which a part is never halved.
     max_depth : int
@@ -64,7 +67,7 @@ class TreeOptions:
     (``Tree.limits``) and the command line warns.
     """
 
-    tolerance: float = 0.25
+    tolerance: float = 0.1
     min_size: float = 1e-5
     max_depth: int = 40
     min_width: float = 1e-10

@@ -77,6 +77,20 @@ _ROW = types.float64[::1]
 _JIT = {"cache": True, "error_model": "numpy"}
 
 
+@numba.njit(types.float64(_ROW, types.boolean), **_JIT)
+def _flags(rec, undefined):
+    flags = FLAG_UNDEFINED if undefined else 0
+    for k in range(BOX, BOX + 6, 2):
+        if not rec[k] <= rec[k + 1]:
+            flags |= FLAG_EMPTY
+            break
+    for k in range(S0, DU):
+        if math.isinf(rec[k]):
+            flags |= FLAG_UNBOUNDED
+            break
+    return float(flags)
+
+
 @numba.njit(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)
 def part_record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
     """Fill ``rec`` (length :data:`RECORD`) with the data of the part [u_lo,u_hi]×[v_lo,v_hi].
@@ -108,20 +122,36 @@ def part_record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
         rec[P0 + j] = q[3 * j]
         rec[TU + j] = q[3 * j + 1]
         rec[TV + j] = q[3 * j + 2]
-    flags = 0
-    if rf[18] != 0.0 or r0[18] != 0.0:
-        flags |= FLAG_UNDEFINED
-    empty = False
-    for k in range(BOX, BOX + 6, 2):
-        if not rec[k] <= rec[k + 1]:
-            empty = True
-    if empty:
-        flags |= FLAG_EMPTY
-    for k in range(S0, DU):
-        if math.isinf(rec[k]):
-            flags |= FLAG_UNBOUNDED
-            break
-    rec[FLAGS] = flags
+    rec[FLAGS] = _flags(rec, rf[18] != 0.0 or r0[18] != 0.0)
+
+
+@numba.njit(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)
+def part_record_plain(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
+    """:func:`part_record` without the wreath: two interval-kernel calls instead of four.
+
+    The u- and v-line derivative intervals are those of the whole part (valid, looser); for
+    the tracer's per-ray retries, where speed matters more than the last tightness.
+    """
+    u0 = 0.5 * u_lo + 0.5 * u_hi
+    v0 = 0.5 * v_lo + 0.5 * v_hi
+    r0 = interval(u0, u0, v0, v0, p)
+    rf = interval(u_lo, u_hi, v_lo, v_hi, p)
+    for j in range(3):
+        b = 6 * j
+        rec[S0 + 2 * j], rec[S0 + 2 * j + 1] = r0[b], r0[b + 1]
+        rec[BOX + 2 * j], rec[BOX + 2 * j + 1] = rf[b], rf[b + 1]
+        rec[SU + 2 * j], rec[SU + 2 * j + 1] = rf[b + 2], rf[b + 3]
+        rec[SV + 2 * j], rec[SV + 2 * j + 1] = rf[b + 4], rf[b + 5]
+        rec[SU_LINE + 2 * j], rec[SU_LINE + 2 * j + 1] = rf[b + 2], rf[b + 3]
+        rec[SV_LINE + 2 * j], rec[SV_LINE + 2 * j + 1] = rf[b + 4], rf[b + 5]
+    rec[DU], rec[DU + 1] = isub(u_lo, u_hi, u0, u0)
+    rec[DV], rec[DV + 1] = isub(v_lo, v_hi, v0, v0)
+    q = point(u0, v0, p)
+    for j in range(3):
+        rec[P0 + j] = q[3 * j]
+        rec[TU + j] = q[3 * j + 1]
+        rec[TV + j] = q[3 * j + 2]
+    rec[FLAGS] = _flags(rec, rf[18] != 0.0 or r0[18] != 0.0)
 
 
 @numba.njit(types.UniTuple(_F8, 2)(_F8, _F8, _F8, _ROW, types.int64), inline="always", **_JIT)

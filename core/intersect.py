@@ -202,7 +202,7 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, dom, depth_
         a_lo, a_hi, c_lo, c_hi, depth = (sub[top, 0], sub[top, 1], sub[top, 2], sub[top, 3],
                                          sub[top, 4])
         counts[RETRIES] += 1
-        enc.part_record(point, interval, a_lo, a_hi, c_lo, c_hi, p, rec)
+        enc.part_record_plain(point, interval, a_lo, a_hi, c_lo, c_hi, p, rec)
         if int(rec[enc.FLAGS]) & enc.FLAG_EMPTY:
             continue
         enc.directions(rec, True, m)
