@@ -453,10 +453,12 @@ def cmd_render(args) -> int:
     images.write_image(output, image.rgb, data)
     hit = image.surface_index >= 0
     if args.heatmap:
-        images.write_heatmap(args.heatmap, image.iterations, mask=hit)
+        images.write_heatmap(args.heatmap, image.iterations, mask=hit,
+                             vmax=_scale_top(image.iterations[hit]))
     if args.nodes_heatmap:
         images.write_heatmap(args.nodes_heatmap, image.nodes, mask=None,
-                             label="tree nodes visited per pixel")
+                             label="tree nodes visited per pixel",
+                             vmax=_scale_top(image.nodes.ravel()))
     if args.stats:
         images.write_json(args.stats, st)
     if not args.quiet:
@@ -469,6 +471,14 @@ def cmd_render(args) -> int:
               f"built in {st['build_seconds']:.2f} s; traced in {st['trace_seconds']:.2f} s "
               f"({st['rays_per_second'] / 1e6:.2f} M rays/s); wrote {output}")
     return 0
+
+
+def _scale_top(values) -> float | None:
+    """Top of a heatmap's colour scale: the 99.5th percentile, so that a few retried rays
+    (shown saturated, with an arrow on the bar) do not flatten the rest."""
+    if len(values) == 0:
+        return None
+    return max(1.0, float(np.percentile(values, 99.5)))
 
 
 def _check_writable(path: str, option: str) -> None:

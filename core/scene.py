@@ -141,6 +141,11 @@ def sample_names() -> list[str]:
     return sorted(p.stem for p in SAMPLE_DIR.glob("*.toml"))
 
 
+def sample_scene_names() -> list[str]:
+    """Names of the sample scenes (``sample_surfaces/scenes/``), usable like sample names."""
+    return sorted(p.stem for p in (SAMPLE_DIR / "scenes").glob("*.toml"))
+
+
 def resolve(name_or_path: str | Path) -> Path:
     """A surface or scene file from a path or a sample surface's name (``"cycloid"``)."""
     p = Path(name_or_path)
@@ -155,9 +160,13 @@ def resolve(name_or_path: str | Path) -> Path:
     names = sample_names()
     if str(name_or_path) in names:
         return SAMPLE_DIR / f"{name_or_path}.toml"
+    scenes = sample_scene_names()
+    if str(name_or_path) in scenes:
+        return SAMPLE_DIR / "scenes" / f"{name_or_path}.toml"
+    names = names + scenes
     close = difflib.get_close_matches(str(name_or_path), names, n=1)
     hint = f" (did you mean '{close[0]}'?)" if close else f"; samples: {', '.join(names)}"
-    raise SceneError(f"'{name_or_path}' is not a file and not a sample surface{hint}")
+    raise SceneError(f"'{name_or_path}' is not a file and not a sample surface or scene{hint}")
 
 
 def read_toml(path: Path) -> dict:
