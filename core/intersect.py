@@ -433,3 +433,79 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
            tree.approx, o, d, lo, hi, bool(any_hit), int(options.max_iterations),
            tol, int(options.retry_depth), float(options.slab_pad), hits, counts)
     return hits, counts
+
+
+def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, options=None):
+    """One ray, step by step, for inspection (slow, Python): the same traversal and Newton
+    iteration as :func:`trace`, recorded.
+
+    Returns a dict: ``visited`` (node ids whose enclosure was tested, in order), ``entered``
+    (those the ray entered), ``leaves`` (a list of ``{"node", "start", "path", "converged"}``
+    with the Newton iterates ``(u, v, t)`` from the leaf's parallelogram start), and ``hit``
+    (``(t, u, v)`` or None). Retries (sub-parts) are not recorded; ``trace`` tells their count.
+
+    Examples
+    --------
+    >>> from core.scene import load_surface
+    >>> from core.tree import build_tree
+    >>> s = load_surface("sphere")
+    >>> r = trace_path(build_tree(s), s.kernels(), (0, -5, 0.1), (0, 1, 0))
+    >>> round(r["hit"][0], 6), len(r["leaves"][0]["path"]) > 1
+    (4.005013, True)
+    """
+    from core.config import TraceOptions
+
+    options = options or TraceOptions()
+    o = np.asarray(origin, dtype=np.float64)
+    d = np.asarray(direction, dtype=np.float64)
+    p = tree.params if tree.params.size else np.zeros(1)
+    p = np.ascontiguousarray(p, dtype=np.float64)
+    tol = (options.newton_tolerance, tree.scale)
+    pad = options.slab_pad
+    out = {"visited": [], "entered": [], "leaves": [], "hit": None}
+    best_t = tmax
+    stack = [(0, -math.inf)]
+    t0, t1 = _enter(tree.directions, tree.slabs, 0, *o, *d, pad)
+    out["visited"].append(0)
+    if t0 > t1 or t1 < tmin:
+        return out
+    while stack:
+        i, entry = stack.pop()
+        if entry > best_t:
+            continue
+        out["entered"].append(i)
+        c = int(tree.children[i, 0])
+        if c >= 0:
+            ranges = []
+            for k in (c, c + 1):
+                a, b = _enter(tree.directions, tree.slabs, k, *o, *d, pad)
+                out["visited"].append(k)
+                if a <= b and b >= tmin and a <= best_t:
+                    ranges.append((a, k))
+            for a, k in sorted(ranges, reverse=True):
+                stack.append((k, a))
+            continue
+        k = int(tree.leaf_index[i])
+        u_lo, u_hi, v_lo, v_hi = tree.domain[i]
+        ap = tree.approx[k]
+        u, v, t = _start(*ap, 0.5 * u_lo + 0.5 * u_hi, 0.5 * v_lo + 0.5 * v_hi, *o, *d)
+        hu, hv = MARGIN * (u_hi - u_lo), MARGIN * (v_hi - v_lo)
+        box = (max(tree.domain[0, 0], u_lo - hu), min(tree.domain[0, 1], u_hi + hu),
+               max(tree.domain[0, 2], v_lo - hv), min(tree.domain[0, 3], v_hi + hv))
+        path = [(float(u), float(v), float(t))]
+        converged = False
+        for steps in range(1, options.max_iterations + 1):
+            res = np.empty(HIT_FIELDS)
+            ok, n = _newton(kernels.point, p, *o, *d, u, v, t, *box, steps,
+                            np.array(tol), res)
+            path.append((float(res[U]), float(res[V]), float(res[T])))
+            if ok:
+                converged = True
+                break
+        leaf = {"node": i, "start": path[0], "path": path, "converged": converged}
+        out["leaves"].append(leaf)
+        t_hit = path[-1][2]
+        if converged and tmin <= t_hit < best_t:
+            best_t = t_hit
+            out["hit"] = (t_hit, path[-1][0], path[-1][1])
+    return out
