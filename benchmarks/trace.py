@@ -1,0 +1,126 @@
+"""Benchmark of the tracer (Sect. 4): primary rays per second beside Embree on a tessellation.
+
+Usage: ``python benchmarks/trace.py [--surfaces torus raindrop cycloid] [--size 1000x750]
+[--mesh 512] [--tolerances 0.25 0.1 0.05]``. Embree comes from the optional ``embreex``
+package (``pip install ".[bench]"``); without it that column is left out.
+
+For each surface, with the camera of its sample file, all primary rays of the image are
+intersected (no shading) with paratrace's tree on 1 and on 2 threads, and with Embree's BVH
+over an N×N (u, v) grid of the same surface (2·N² triangles, built once, single-threaded
+``rtcIntersect1M`` through embreex), in the same run. Reported: rays per second, the ratio
+to Embree, Newton iterations per hit ray, nodes visited per ray, failures and retries, and
+where paratrace's time goes (tree build against tracing; tracing split by a run with the
+Newton iterations capped at one step, which keeps the traversal).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numba
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # run as a script from anywhere
+
+from core.camera import primary_rays  # noqa: E402
+from core.config import TraceOptions, TreeOptions  # noqa: E402
+from core.intersect import FAILURES, ITERATIONS, NODES, RETRIES, trace  # noqa: E402
+from core.render import prepare  # noqa: E402
+from core.scene import load_scene  # noqa: E402
+
+
+def best_of(repeat, f, *args, **kw):
+    """(best seconds, result) of ``f(*args, **kw)`` over ``repeat`` calls."""
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = f(*args, **kw)
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def embree_rays_per_second(surface, o, d, n_mesh, repeat):
+    """(rays/s, hits, build seconds) of Embree on an n×n grid tessellation, or None."""
+    try:
+        from embreex import rtcore_scene as rtcs
+        from embreex.mesh_construction import TriangleMesh
+    except ImportError:
+        return None
+    u = np.linspace(surface.u[0], surface.u[1], n_mesh + 1)
+    v = np.linspace(surface.v[0], surface.v[1], n_mesh + 1)
+    uu, vv = np.meshgrid(u, v, indexing="ij")
+    pts, _, _ = surface.evaluate(uu, vv)
+    a, b = pts[:-1, :-1], pts[1:, :-1]
+    c, e = pts[1:, 1:], pts[:-1, 1:]
+    tri = np.concatenate([np.stack([a, b, c], axis=2).reshape(-1, 3, 3),
+                          np.stack([a, c, e], axis=2).reshape(-1, 3, 3)]).astype(np.float32)
+    t0 = time.perf_counter()
+    scene = rtcs.EmbreeScene()
+    TriangleMesh(scene, tri)
+    oo = np.ascontiguousarray(np.broadcast_to(o, d.shape), dtype=np.float32)
+    dd = np.ascontiguousarray(d, dtype=np.float32)
+    scene.run(oo[:1], dd[:1])                     # the BVH is built on the first query
+    build = time.perf_counter() - t0
+    sec, res = best_of(repeat, scene.run, oo, dd, output=1)
+    return len(d) / sec, int((res["geomID"] >= 0).sum()), build
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--surfaces", nargs="+", default=["torus", "raindrop", "cycloid"])
+    ap.add_argument("--size", default="1000x750")
+    ap.add_argument("--mesh", type=int, default=512)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--tolerances", type=float, nargs="+", default=[TreeOptions().tolerance])
+    args = ap.parse_args(argv)
+    w, h = (int(x) for x in args.size.split("x"))
+    threads = numba.config.NUMBA_NUM_THREADS
+    print(f"primary rays at {w}x{h}, best of {args.repeat}; numba threads available: "
+          f"{threads}")
+    head = (f"{'surface':9s} {'tol':>5s} {'leaves':>7s} {'build s':>7s} {'1 thr Mr/s':>10s} "
+            f"{'2 thr Mr/s':>10s} {'Embree Mr/s':>11s} {'2thr/Emb':>8s} {'it/hit':>6s} "
+            f"{'nodes/ray':>9s} {'fail/ray':>8s} {'retry/ray':>9s} {'newton %':>8s}")
+    print(head)
+    for name in args.surfaces:
+        scene = load_scene(name)
+        surface = scene.surfaces[0].surface
+        for tol in args.tolerances:
+            prep = prepare(scene, TreeOptions(tolerance=tol))
+            tree, kern = prep.trees[0], prep.kernels[0]
+            o, d = primary_rays(prep.camera, w, h)
+            d = d.reshape(-1, 3)
+            trace(tree, kern, o[None], d[:1000])          # compile/load once
+            rates = []
+            for nt in (1, min(2, threads)):
+                numba.set_num_threads(nt)
+                sec, (hits, counts) = best_of(args.repeat, trace, tree, kern, o[None], d)
+                rates.append(len(d) / sec)
+            # traversal alone: one Newton step per leaf (the rays then mostly miss)
+            one = replace(TraceOptions(), max_iterations=1, retry_depth=0)
+            sec1, _ = best_of(args.repeat, trace, tree, kern, o[None], d, options=one)
+            sec_full = len(d) / rates[-1]
+            hit = np.isfinite(hits[:, 0])
+            it_hit = counts[hit, ITERATIONS].mean() if hit.any() else 0.0
+            emb = embree_rays_per_second(surface, o, d, args.mesh, args.repeat)
+            emb_rate = emb[0] if emb else float("nan")
+            print(f"{name:9s} {tol:5.3f} {tree.leaves:7d} {prep.build_seconds:7.3f} "
+                  f"{rates[0] / 1e6:10.3f} {rates[-1] / 1e6:10.3f} {emb_rate / 1e6:11.3f} "
+                  f"{rates[-1] / emb_rate:8.3f} {it_hit:6.2f} "
+                  f"{counts[:, NODES].mean():9.1f} {counts[:, FAILURES].mean():8.4f} "
+                  f"{counts[:, RETRIES].mean():9.4f} "
+                  f"{100 * max(0.0, 1 - sec1 / sec_full):8.0f}")
+            if emb:
+                print(f"{'':9s} Embree {args.mesh}x{args.mesh} grid: {emb[1]} hits "
+                      f"(paratrace {int(hit.sum())}), BVH build {emb[2]:.3f} s")
+    numba.set_num_threads(threads)
+    print("newton %: share of the 2-thread trace time beyond a one-step run (Newton + "
+          "retries); the rest is traversal and the start")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
