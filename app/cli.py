@@ -170,6 +170,9 @@ def add_tree_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("tree (Sect. 4)")
     g.add_argument("--tolerance", type=_positive, default=d.tolerance, metavar="R",
                    help=f"largest corner-box size / part size of a leaf (default {d.tolerance})")
+    g.add_argument("--max-corner", type=_positive, default=d.max_corner, metavar="C",
+                   help="corner-box size, relative to the surface, above which a part is "
+                   f"halved whatever its ratio (default {d.max_corner:g})")
     g.add_argument("--min-size", type=_nonnegative, default=d.min_size, metavar="S",
                    help="corner-box size, relative to the surface, below which a part is not "
                    f"halved (default {d.min_size:g})")

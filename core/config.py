@@ -45,6 +45,10 @@ class TreeOptions:
         fails (rain drop 2872 leaves, cycloid 28540); at 0.25 (close to the paper's 420 and
         3437 parts) failed iterations and their retries make tracing 3-4 times slower
         (``benchmarks/trace.py``).
+    max_corner : float
+        Corner-box size, relative to the surface's size, above which a part is halved
+        whatever its ratio: long thin parts of a ruled surface (Whitney's umbrella, the
+        Möbius strip) pass the ratio yet are thick for a ray.
     min_size : float
         Corner-box size, relative to the surface's size, below which a part is never halved.
     max_depth : int
@@ -68,6 +72,7 @@ class TreeOptions:
     """
 
     tolerance: float = 0.1
+    max_corner: float = 0.01
     min_size: float = 1e-5
     max_depth: int = 40
     min_width: float = 1e-10
@@ -79,6 +84,8 @@ class TreeOptions:
     def __post_init__(self):
         if not self.tolerance > 0:
             raise ValueError(f"tolerance must be > 0, got {self.tolerance!r}")
+        if not self.max_corner > 0:
+            raise ValueError(f"max_corner must be > 0, got {self.max_corner!r}")
         if not self.min_size >= 0:
             raise ValueError(f"min_size must be >= 0, got {self.min_size!r}")
         if not 0 <= self.max_depth <= 60:

@@ -33,6 +33,7 @@ from numba import prange, types
 
 from core import enclosure as enc
 from core.codegen import INTERVAL_FN, POINT_FN
+from core.interval import iadd, idiv, imul, isub
 
 #: Rays per parallel work item (its stacks are allocated once).
 CHUNK = 64
@@ -179,15 +180,95 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
 
 
 @numba.njit(**_JIT)
-def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, dom, depth_max,
-           max_iter, tol, pad, any_hit, sub, rec, m, b, trial, best, counts):
-    """Split a leaf for one ray and restart Newton in every sub-part the ray enters.
+def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
+    """Whether the ray (direction d) meets the part [u_lo,u_hi]×[v_lo,v_hi] at most once.
 
-    ``dom``: the leaf's (u_lo, u_hi, v_lo, v_hi). Returns the new best t (``best`` holds its
-    hit fields) — unchanged when no sub-part yields a converged hit nearer than ``best_t``.
+    The ray meets s(u,v) where g = (p1·(s − o), p2·(s − o)) = 0, with p1, p2 exactly
+    perpendicular to d. If every matrix of the interval Jacobian [p_k·S_u, p_k·S_v] over the
+    part is regular (its determinant's enclosure excludes 0), then by the mean value theorem
+    row by row g(a) = g(b) forces a = b on the convex part: one root at most. Interval
+    arithmetic throughout; False where a formula is not proven differentiable on the part.
+    """
+    r = interval(u_lo, u_hi, v_lo, v_hi, p)
+    if r[18] != 0.0:
+        return False
+    a0, a1, a2 = abs(d0), abs(d1), abs(d2)
+    # k: the largest component of d; p1 = d_k e_i - d_i e_k, p2 = d_k e_j - d_j e_k
+    if a0 >= a1 and a0 >= a2:
+        k, i, j, dk, di, dj = 0, 1, 2, d0, d1, d2
+    elif a1 >= a2:
+        k, i, j, dk, di, dj = 1, 2, 0, d1, d2, d0
+    else:
+        k, i, j, dk, di, dj = 2, 0, 1, d2, d0, d1
+    # r holds x, x_u, x_v, y, ... as bound pairs: component c's s_u at 6c+2, s_v at 6c+4
+    j11 = isub(*imul(dk, dk, r[6 * i + 2], r[6 * i + 3]),
+               *imul(di, di, r[6 * k + 2], r[6 * k + 3]))
+    j12 = isub(*imul(dk, dk, r[6 * i + 4], r[6 * i + 5]),
+               *imul(di, di, r[6 * k + 4], r[6 * k + 5]))
+    j21 = isub(*imul(dk, dk, r[6 * j + 2], r[6 * j + 3]),
+               *imul(dj, dj, r[6 * k + 2], r[6 * k + 3]))
+    j22 = isub(*imul(dk, dk, r[6 * j + 4], r[6 * j + 5]),
+               *imul(dj, dj, r[6 * k + 4], r[6 * k + 5]))
+    lo, hi = isub(*imul(j11[0], j11[1], j22[0], j22[1]), *imul(j12[0], j12[1], j21[0], j21[1]))
+    return lo > 0.0 or hi < 0.0
+
+
+@numba.njit(**_JIT)
+def _offset(m0, m1, m2, rec, o0, o1, o2):
+    """Enclosure of m·(s(u,v) − o) over the part of ``rec`` (mean value form, Eq. 2.7)."""
+    lo, hi = enc.extent(m0, m1, m2, rec, True)
+    a, b = imul(m0, m0, o0, o0)
+    c, d = imul(m1, m1, o1, o1)
+    a, b = iadd(a, b, c, d)
+    c, d = imul(m2, m2, o2, o2)
+    a, b = iadd(a, b, c, d)
+    return isub(lo, hi, a, b)
+
+
+@numba.njit(**_JIT)
+def _may_meet(rec, o0, o1, o2, d0, d1, d2, tmin, tmax):
+    """False when the ray provably misses the part of ``rec`` for t in [tmin, tmax].
+
+    The test is aligned with the ray, the tightest frame for it: the part's extents along
+    two directions p1, p2 exactly perpendicular to d must hold 0, and t = d·(s − o)/(d·d)
+    must reach the range. (The tree's slabs are oriented by the surface instead; for a
+    grazing ray this test excludes far more.)
+    """
+    if not rec[enc.BOX] <= rec[enc.BOX + 1]:
+        return False
+    a0, a1, a2 = abs(d0), abs(d1), abs(d2)
+    if a0 >= a1 and a0 >= a2:       # p1 = (-d1, d0, 0), p2 = (-d2, 0, d0)
+        g = _offset(-d1, d0, 0.0, rec, o0, o1, o2)
+        h = _offset(-d2, 0.0, d0, rec, o0, o1, o2)
+    elif a1 >= a2:                  # p1 = (d1, -d0, 0), p2 = (0, -d2, d1)
+        g = _offset(d1, -d0, 0.0, rec, o0, o1, o2)
+        h = _offset(0.0, -d2, d1, rec, o0, o1, o2)
+    else:                           # p1 = (d2, 0, -d0), p2 = (0, d2, -d1)
+        g = _offset(d2, 0.0, -d0, rec, o0, o1, o2)
+        h = _offset(0.0, d2, -d1, rec, o0, o1, o2)
+    if not (g[0] <= 0.0 <= g[1] and h[0] <= 0.0 <= h[1]):
+        return False
+    w_lo, w_hi = _offset(d0, d1, d2, rec, o0, o1, o2)
+    a, b = imul(d0, d0, d0, d0)
+    c, e = imul(d1, d1, d1, d1)
+    a, b = iadd(a, b, c, e)
+    c, e = imul(d2, d2, d2, d2)
+    a, b = iadd(a, b, c, e)
+    t_lo, t_hi = idiv(w_lo, w_hi, a, b)
+    return t_hi >= tmin and t_lo <= tmax
+
+
+@numba.njit(**_JIT)
+def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi, v_lo, v_hi,
+           root, depth_max, max_iter, tol, pad, any_hit, sub, rec, m, b, trial, best, counts):
+    """Split a part [u_lo,u_hi]×[v_lo,v_hi] for one ray and restart Newton in every sub-part
+    the ray enters before ``best_t``; a sub-part whose hit is not provably its only root
+    (:func:`_unique`) is split further, so that the nearest root is found.
+
+    Returns the new best t (``best`` holds its hit fields) — unchanged when no sub-part
+    yields a converged hit nearer than ``best_t``.
     """
     top = 0
-    u_lo, u_hi, v_lo, v_hi = dom[0], dom[1], dom[2], dom[3]
     um = 0.5 * u_lo + 0.5 * u_hi
     vm = 0.5 * v_lo + 0.5 * v_hi
     for q in range(4):                    # the four quarters, depth 1
@@ -205,9 +286,11 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, dom, depth_
         enc.part_record_plain(point, interval, a_lo, a_hi, c_lo, c_hi, p, rec)
         if int(rec[enc.FLAGS]) & enc.FLAG_EMPTY:
             continue
+        counts[NODES] += 1
+        # the ray against this sub-part's parallelepiped, then against its extents in the
+        # ray's own frame (tighter for grazing rays)
         enc.directions(rec, True, m)
         enc.slabs(rec, m, True, b)
-        # the ray against this sub-part's enclosure (b is one node's slabs)
         t0 = -math.inf
         t1 = math.inf
         for k in range(3):
@@ -231,23 +314,32 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, dom, depth_
                 x, y = y, x
             t0 = max(t0, x)
             t1 = min(t1, y)
-        counts[NODES] += 1
         if t0 > t1 or t0 > best_t or t1 < tmin:
+            continue
+        if not _may_meet(rec, o0, o1, o2, d0, d1, d2, tmin, best_t):
             continue
         u, v, t = _start(rec[enc.P0], rec[enc.P0 + 1], rec[enc.P0 + 2], rec[enc.TU],
                          rec[enc.TU + 1], rec[enc.TU + 2], rec[enc.TV], rec[enc.TV + 1],
                          rec[enc.TV + 2], 0.5 * a_lo + 0.5 * a_hi, 0.5 * c_lo + 0.5 * c_hi,
                          o0, o1, o2, d0, d1, d2)
-        ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, a_lo, a_hi, c_lo, c_hi,
+        # as in a leaf, Newton may leave the sub-part by MARGIN (within the surface's domain)
+        hu = MARGIN * (a_hi - a_lo)
+        hv = MARGIN * (c_hi - c_lo)
+        e_lo, e_hi = max(root[0], a_lo - hu), min(root[1], a_hi + hu)
+        f_lo, f_hi = max(root[2], c_lo - hv), min(root[3], c_hi + hv)
+        ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
                             max_iter, tol, trial)
         counts[ITERATIONS] += steps
         if ok and tmin <= trial[T] < best_t:
             best_t = trial[T]
             best[:] = trial
-            if any_hit:
-                return best_t
-            continue
-        if not ok:
+            if any_hit or _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
+                if any_hit:
+                    return best_t
+                continue
+        elif ok:
+            continue                     # a root beyond the best: nothing nearer here
+        else:
             counts[FAILURES] += 1
         if depth < depth_max and top + 4 <= sub.shape[0]:
             am = 0.5 * a_lo + 0.5 * a_hi
@@ -330,14 +422,24 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
             found = True
             if any_hit:
                 return True
-            continue
-        if ok:
+            # a nearer root in the same region would be missed: prove there is none, else
+            # search the region for it (a grazing ray can meet a leaf twice)
+            if retry_depth == 0:
+                continue
+            inside = u_lo <= trial[U] <= u_hi and v_lo <= trial[V] <= v_hi
+            if inside and _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
+                continue                 # the leaf's only root (a nearer one lies elsewhere)
+            if not inside and _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
+                continue
+        elif ok:
             continue                     # converged outside the ray's range
-        counts[FAILURES] += 1
+        else:
+            counts[FAILURES] += 1
         if retry_depth > 0:
             new_t = _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t,
-                           domain[i], retry_depth, max_iter, tol, pad, any_hit, sub, rec, m,
-                           b, trial, best, counts)
+                           e_lo, e_hi, f_lo, f_hi, domain[0], retry_depth, max_iter, tol, pad,
+                           any_hit,
+                           sub, rec, m, b, trial, best, counts)
             if new_t < best_t:
                 best_t = new_t
                 found = True

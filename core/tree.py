@@ -67,7 +67,8 @@ _SUBDIVIDE_SIG = types.Tuple((
     types.float64[:, ::1], types.float64[:, ::1], types.int32[::1], types.int16[::1],
     types.int32[:, ::1], types.uint8[::1]))(
     POINT_FN, INTERVAL_FN, types.float64[::1], types.float64[::1], types.float64,
-    types.float64, types.int64, types.float64, types.float64, types.int64, types.float64)
+    types.float64, types.int64, types.float64, types.float64, types.int64, types.float64,
+    types.float64)
 
 
 @numba.njit(parallel=True, **_JIT)
@@ -87,7 +88,7 @@ def _records(point, interval, p, domain, recs, crit, lo, hi):
 
 @numba.njit(_SUBDIVIDE_SIG, **_JIT)
 def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_wv,
-               max_parts, singular_width):
+               max_parts, singular_width, max_corner):
     """Top-down build (Sect. 4), one level at a time: the parts of a level are enclosed in
     parallel, then halved in order (breadth first). Returns the trimmed arrays."""
     cap = 64
@@ -114,7 +115,7 @@ def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_w
             if f & enc.FLAG_EMPTY:
                 continue
             ratio, size, gu, gv = crit[i, 0], crit[i, 1], crit[i, 2], crit[i, 3]
-            if ratio <= tol or size <= min_size:
+            if (ratio <= tol and size <= max_corner) or size <= min_size:
                 continue
             u_lo, u_hi, v_lo, v_hi = domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3]
             # the direction: the larger growth of the corner boxes, else the wider side
@@ -468,7 +469,7 @@ def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree
         float(options.min_size * scale), int(options.max_depth),
         float(options.min_width * (root[1] - root[0])),
         float(options.min_width * (root[3] - root[2])), int(options.max_parts),
-        float(options.singular_width))
+        float(options.singular_width), float(options.max_corner * scale))
     n = len(level)
     oriented = options.enclosure == "parallelepiped"
     dirs = np.empty((n, 3, 3))
