@@ -119,6 +119,22 @@ def build_parser() -> argparse.ArgumentParser:
     add_tree_options(r)
     add_trace_options(r)
     r.set_defaults(run=cmd_render)
+
+    v = sub.add_parser(
+        "verify", help="every primary ray against the certified reference",
+        description="Trace every primary ray of SCENE with the tree and Newton's iteration, "
+        "and again with the certified interval branch-and-prune reference; report missed "
+        "hits, false hits, depths outside the certified enclosure, and the largest depth and "
+        "normal errors. Exit status 1 when any ray is judged wrong.")
+    v.add_argument("scene", metavar="SCENE")
+    v.add_argument("--size", type=_size, default=(160, 120), metavar="WxH",
+                   help="image size (default 160x120: the reference is slow)")
+    v.add_argument("--json", action="store_true", help="print JSON")
+    v.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter value of the (first) surface (may repeat)")
+    add_tree_options(v)
+    add_trace_options(v)
+    v.set_defaults(run=cmd_verify)
     return p
 
 
@@ -474,6 +490,36 @@ def cmd_render(args) -> int:
               f"built in {st['build_seconds']:.2f} s; traced in {st['trace_seconds']:.2f} s "
               f"({st['rays_per_second'] / 1e6:.2f} M rays/s); wrote {output}")
     return 0
+
+
+def cmd_verify(args) -> int:
+    from core.render import prepare
+    from core.scene import load_scene
+    from core.verify import verify
+
+    tree_opts, trace_opts = tree_options(args), trace_options(args)
+    scene = load_scene(args.scene)
+    if args.param:
+        first = scene.surfaces[0]
+        values = _param_values(first.surface, _param_texts(args), "verify")
+        first.params = dict(zip(first.surface.params, values.tolist(), strict=True))
+    prep = prepare(scene, tree_opts, trace_opts)
+    width, height = args.size
+    result = verify(prep, width, height)
+    result["options"] = {"tree": tree_opts.as_dict(), "trace": trace_opts.as_dict()}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{scene.name}: {result['rays']} rays at {width}x{height}, {result['hits']} "
+              f"certified hits; missed {result['missed']}, false hits "
+              f"{result['false_hits']}, wrong depth {result['wrong_depth']}, undecided "
+              f"{result['undecided']}; depth error max {result['depth_error_max']:.3g} "
+              f"({result['depth_error_max_relative']:.3g} of the scene), normal error max "
+              f"{result['normal_error_deg_max']:.3g} deg; "
+              f"{'PASSED' if result['passed'] else 'FAILED'}")
+        for col, row, kind in result["pixels"]:
+            print(f"  pixel ({col}, {row}): {kind}")
+    return 0 if result["passed"] else 1
 
 
 def _scale_top(values) -> float | None:

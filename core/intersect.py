@@ -338,7 +338,9 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
                     return best_t
                 continue
         elif ok:
-            continue                     # a root beyond the best: nothing nearer here
+            # a root at or beyond the best: nothing nearer here if it is the only one
+            if trial[T] < tmin or _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
+                continue
         else:
             counts[FAILURES] += 1
         if depth < depth_max and top + 4 <= sub.shape[0]:
@@ -432,7 +434,10 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
             if not inside and _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
                 continue
         elif ok:
-            continue                     # converged outside the ray's range
+            # a root at or beyond the best: the region may still hold a nearer one
+            if trial[T] < tmin or retry_depth == 0 or \
+                    _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
+                continue
         else:
             counts[FAILURES] += 1
         if retry_depth > 0:
