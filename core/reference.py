@@ -87,7 +87,7 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numba
@@ -95,6 +95,7 @@ import numpy as np
 from numba import types
 
 from core.codegen import INTERVAL_FN, POINT_FN
+from core.config import ReferenceOptions
 from core.interval import iadd, idiv, imul, isub
 
 __all__ = [
@@ -136,60 +137,6 @@ def reason_names(reason: int) -> list[str]:
     ['budget', 'boundary']
     """
     return [name for bit, name in _REASONS.items() if int(reason) & bit]
-
-
-@dataclass(frozen=True)
-class ReferenceOptions:
-    """The numerical settings of the reference intersection (the lead may move this to
-    :mod:`core.config`).
-
-    Attributes
-    ----------
-    max_boxes : int
-        Budget: boxes examined per ray (each costs two to four interval-kernel calls, a
-        Krawczyk attempt up to ``2 (krawczyk_steps + 1)`` more). When it runs out the ray is
-        UNDECIDED (``REASON_BUDGET``) unless it is already decided.
-    min_width : float
-        A box is not halved in u (v) below this fraction of the domain's width in u (v); a box
-        unresolved at that size in both is given up (``REASON_WIDTH``).
-    heap_size : int
-        Capacity of the per-ray work heap; a box that does not fit is given up
-        (``REASON_HEAP``).
-    inflate : float
-        The Krawczyk box is the popped box widened by this fraction of its width on every
-        side (epsilon-inflation), so that a root on an edge lies in its interior.
-    krawczyk_steps : int
-        Most refinements ``X ← K(X) ∩ X`` after a root is proven (they stop earlier when the
-        box stops shrinking or the root cannot be the nearest).
-    contraction : float
-        Krawczyk is tried on a box when the estimate ``‖|Y| rad J‖∞`` of ``|I - Y J|`` is
-        below this (it must be well below 1 for the test to succeed).
-    """
-
-    max_boxes: int = 20_000
-    min_width: float = 2.0**-40
-    heap_size: int = 4096
-    inflate: float = 0.25
-    krawczyk_steps: int = 20
-    contraction: float = 0.5
-
-    def __post_init__(self):
-        if not self.max_boxes >= 1:
-            raise ValueError(f"max_boxes must be >= 1, got {self.max_boxes!r}")
-        if not 0.0 <= self.min_width < 1.0:
-            raise ValueError(f"min_width must be in [0, 1), got {self.min_width!r}")
-        if not self.heap_size >= 2:
-            raise ValueError(f"heap_size must be >= 2, got {self.heap_size!r}")
-        if not 0.0 <= self.inflate <= 1.0:
-            raise ValueError(f"inflate must be in [0, 1], got {self.inflate!r}")
-        if not self.krawczyk_steps >= 0:
-            raise ValueError(f"krawczyk_steps must be >= 0, got {self.krawczyk_steps!r}")
-        if not 0.0 < self.contraction <= 1.0:
-            raise ValueError(f"contraction must be in (0, 1], got {self.contraction!r}")
-
-    def as_dict(self) -> dict:
-        """The options as a plain dict (for statistics files)."""
-        return asdict(self)
 
 
 # -- interval helpers ---------------------------------------------------------------------
