@@ -180,6 +180,26 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
 
 
 @numba.njit(**_JIT)
+def _regular(su, sv, d0, d1, d2):
+    """Whether every Jacobian [p_k·S_u, p_k·S_v] is regular (see :func:`_unique`), for the
+    interval vectors ``su``, ``sv`` given as 6 bounds each (x_lo, x_hi, y_lo, ...)."""
+    a0, a1, a2 = abs(d0), abs(d1), abs(d2)
+    # k: the largest component of d; p1 = d_k e_i - d_i e_k, p2 = d_k e_j - d_j e_k
+    if a0 >= a1 and a0 >= a2:
+        k, i, j, dk, di, dj = 0, 1, 2, d0, d1, d2
+    elif a1 >= a2:
+        k, i, j, dk, di, dj = 1, 2, 0, d1, d2, d0
+    else:
+        k, i, j, dk, di, dj = 2, 0, 1, d2, d0, d1
+    j11 = isub(*imul(dk, dk, su[2 * i], su[2 * i + 1]), *imul(di, di, su[2 * k], su[2 * k + 1]))
+    j12 = isub(*imul(dk, dk, sv[2 * i], sv[2 * i + 1]), *imul(di, di, sv[2 * k], sv[2 * k + 1]))
+    j21 = isub(*imul(dk, dk, su[2 * j], su[2 * j + 1]), *imul(dj, dj, su[2 * k], su[2 * k + 1]))
+    j22 = isub(*imul(dk, dk, sv[2 * j], sv[2 * j + 1]), *imul(dj, dj, sv[2 * k], sv[2 * k + 1]))
+    lo, hi = isub(*imul(j11[0], j11[1], j22[0], j22[1]), *imul(j12[0], j12[1], j21[0], j21[1]))
+    return lo > 0.0 or hi < 0.0
+
+
+@numba.njit(**_JIT)
 def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
     """Whether the ray (direction d) meets the part [u_lo,u_hi]×[v_lo,v_hi] at most once.
 
@@ -192,25 +212,20 @@ def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
     r = interval(u_lo, u_hi, v_lo, v_hi, p)
     if r[18] != 0.0:
         return False
-    a0, a1, a2 = abs(d0), abs(d1), abs(d2)
-    # k: the largest component of d; p1 = d_k e_i - d_i e_k, p2 = d_k e_j - d_j e_k
-    if a0 >= a1 and a0 >= a2:
-        k, i, j, dk, di, dj = 0, 1, 2, d0, d1, d2
-    elif a1 >= a2:
-        k, i, j, dk, di, dj = 1, 2, 0, d1, d2, d0
-    else:
-        k, i, j, dk, di, dj = 2, 0, 1, d2, d0, d1
-    # r holds x, x_u, x_v, y, ... as bound pairs: component c's s_u at 6c+2, s_v at 6c+4
-    j11 = isub(*imul(dk, dk, r[6 * i + 2], r[6 * i + 3]),
-               *imul(di, di, r[6 * k + 2], r[6 * k + 3]))
-    j12 = isub(*imul(dk, dk, r[6 * i + 4], r[6 * i + 5]),
-               *imul(di, di, r[6 * k + 4], r[6 * k + 5]))
-    j21 = isub(*imul(dk, dk, r[6 * j + 2], r[6 * j + 3]),
-               *imul(dj, dj, r[6 * k + 2], r[6 * k + 3]))
-    j22 = isub(*imul(dk, dk, r[6 * j + 4], r[6 * j + 5]),
-               *imul(dj, dj, r[6 * k + 4], r[6 * k + 5]))
-    lo, hi = isub(*imul(j11[0], j11[1], j22[0], j22[1]), *imul(j12[0], j12[1], j21[0], j21[1]))
-    return lo > 0.0 or hi < 0.0
+    su = (r[2], r[3], r[8], r[9], r[14], r[15])
+    sv = (r[4], r[5], r[10], r[11], r[16], r[17])
+    return _regular(su, sv, d0, d1, d2)
+
+
+@numba.njit(**_JIT)
+def _alone(interval, p, tangents, trial, u_lo, u_hi, v_lo, v_hi, e_lo, e_hi, f_lo, f_hi,
+           d0, d1, d2):
+    """Whether the root in ``trial`` is the only one of its region: of the leaf when it lies
+    in the leaf (from the leaf's stored derivative intervals, no kernel call), else of the
+    widened box Newton searched."""
+    if u_lo <= trial[U] <= u_hi and v_lo <= trial[V] <= v_hi:
+        return _regular(tangents[0:6], tangents[6:12], d0, d1, d2)
+    return _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2)
 
 
 @numba.njit(**_JIT)
@@ -330,16 +345,24 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
         ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
                             max_iter, tol, trial)
         counts[ITERATIONS] += steps
+        if ok:
+            inside = a_lo <= trial[U] <= a_hi and c_lo <= trial[V] <= c_hi
+            # the sub-part's only root? (from its record when the root is in it)
+            if inside:
+                alone = not (int(rec[enc.FLAGS]) & enc.FLAG_UNDEFINED) and \
+                    _regular(rec[enc.SU:enc.SU + 6], rec[enc.SV:enc.SV + 6], d0, d1, d2)
+            else:
+                alone = _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2)
         if ok and tmin <= trial[T] < best_t:
             best_t = trial[T]
             best[:] = trial
-            if any_hit or _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
-                if any_hit:
-                    return best_t
+            if any_hit:
+                return best_t
+            if alone:
                 continue
         elif ok:
             # a root at or beyond the best: nothing nearer here if it is the only one
-            if trial[T] < tmin or _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
+            if trial[T] < tmin or alone:
                 continue
         else:
             counts[FAILURES] += 1
@@ -358,7 +381,7 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
 
 
 @numba.njit(**_JIT)
-def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
+def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
               o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
               stack, tstack, sub, rec, m, b, trial, best, counts):
     """The nearest hit of one ray (``best``, t = inf for a miss); counters added to
@@ -426,17 +449,14 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
                 return True
             # a nearer root in the same region would be missed: prove there is none, else
             # search the region for it (a grazing ray can meet a leaf twice)
-            if retry_depth == 0:
-                continue
-            inside = u_lo <= trial[U] <= u_hi and v_lo <= trial[V] <= v_hi
-            if inside and _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
-                continue                 # the leaf's only root (a nearer one lies elsewhere)
-            if not inside and _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
-                continue
+            if retry_depth == 0 or _alone(interval, p, tangents[k], trial, u_lo, u_hi, v_lo,
+                                          v_hi, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
+                continue                 # its region's only root (nearer ones lie elsewhere)
         elif ok:
             # a root at or beyond the best: the region may still hold a nearer one
             if trial[T] < tmin or retry_depth == 0 or \
-                    _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
+                    _alone(interval, p, tangents[k], trial, u_lo, u_hi, v_lo, v_hi, e_lo, e_hi,
+                           f_lo, f_hi, d0, d1, d2):
                 continue
         else:
             counts[FAILURES] += 1
@@ -456,14 +476,14 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
 _TRACE_SIG = types.void(
     POINT_FN, INTERVAL_FN, types.float64[::1],
     types.float64[:, ::1], types.float64[:, :, ::1], types.float64[:, :, ::1],
-    types.int32[:, ::1], types.int32[::1], types.float64[:, ::1],
+    types.int32[:, ::1], types.int32[::1], types.float64[:, ::1], types.float64[:, ::1],
     types.float64[:, ::1], types.float64[:, ::1], types.float64[::1], types.float64[::1],
     types.boolean, types.int64, types.float64[::1], types.int64, types.float64,
     types.float64[:, ::1], types.int64[:, ::1])
 
 
 @numba.njit(_TRACE_SIG, parallel=True, **_JIT)
-def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
+def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
            origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
            hits, counts):
     n = origins.shape[0]
@@ -481,7 +501,7 @@ def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx
         for r in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             cnt[:] = 0
             trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
-                      origins[r, 0], origins[r, 1], origins[r, 2], directions[r, 0],
+                      tangents, origins[r, 0], origins[r, 1], origins[r, 2], directions[r, 0],
                       directions[r, 1], directions[r, 2], tmin[r], tmax[r], any_hit, max_iter,
                       tol, retry_depth, pad, stack, tstack, sub, rec, m, b, trial, best, cnt)
             hits[r, :] = best
@@ -537,7 +557,7 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
     tol = np.array([options.newton_tolerance, tree.scale])
     _trace(kernels.point, kernels.interval, np.ascontiguousarray(p, dtype=np.float64),
            tree.domain, tree.directions, tree.slabs, tree.children, tree.leaf_index,
-           tree.approx, o, d, lo, hi, bool(any_hit), int(options.max_iterations),
+           tree.approx, tree.tangents, o, d, lo, hi, bool(any_hit), int(options.max_iterations),
            tol, int(options.retry_depth), float(options.slab_pad), hits, counts)
     return hits, counts
 

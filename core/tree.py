@@ -358,6 +358,9 @@ class Tree:
     flags : (N,) uint8  FLAG_* of :mod:`core.enclosure` and LIMIT_* of this module
     leaf_index : (N,) int32  row of ``approx`` for a leaf, -1 for an inner node
     approx : (L, 9) float64  a leaf's parallelogram: s0, s_u, s_v at its centre
+    tangents : (L, 12) float64  a leaf's interval derivatives S_u, S_v over it (bounds
+        x_lo, x_hi, y_lo, ... of S_u, then of S_v; entire where a formula is undefined):
+        the tracer proves with them that a ray meets the leaf once
     options : TreeOptions
     params : (P,) float64  the parameter values it was built for
     scale : float  the surface's size (:func:`surface_scale`)
@@ -375,6 +378,7 @@ class Tree:
     flags: np.ndarray
     leaf_index: np.ndarray
     approx: np.ndarray
+    tangents: np.ndarray
     options: TreeOptions
     params: np.ndarray
     scale: float
@@ -400,7 +404,7 @@ class Tree:
         """Bytes held by the tree's arrays (what traversal needs)."""
         return sum(a.nbytes for a in (self.domain, self.directions, self.slabs, self.children,
                                       self.parent, self.level, self.flags, self.leaf_index,
-                                      self.approx))
+                                      self.approx, self.tangents))
 
     def is_leaf(self) -> np.ndarray:
         return self.children[:, 0] < 0
@@ -426,7 +430,8 @@ class Tree:
         return {"level": self.level, "parent": self.parent, "children": self.children,
                 "domain": self.domain, "origin": origin, "edges": edges,
                 "directions": self.directions, "slabs": self.slabs, "flags": self.flags,
-                "leaf_index": self.leaf_index, "approx": self.approx}
+                "leaf_index": self.leaf_index, "approx": self.approx,
+                "tangents": self.tangents}
 
     def limit_warnings(self) -> list[str]:
         """One readable line per limit that stopped the subdivision (empty if none)."""
@@ -485,6 +490,11 @@ def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree
     leaf_index[leaf] = np.arange(int(leaf.sum()), dtype=np.int32)
     approx = np.concatenate([recs[leaf, enc.P0:enc.P0 + 3], recs[leaf, enc.TU:enc.TU + 3],
                              recs[leaf, enc.TV:enc.TV + 3]], axis=1)
+    tangents = np.concatenate([recs[leaf, enc.SU:enc.SU + 6], recs[leaf, enc.SV:enc.SV + 6]],
+                              axis=1)
+    undefined = (flags[leaf] & enc.FLAG_UNDEFINED) != 0
+    tangents[undefined, 0::2] = -np.inf
+    tangents[undefined, 1::2] = np.inf
     seconds = time.perf_counter() - start
     box = recs[:, enc.BOX:enc.BOX + 6].reshape(n, 3, 2)
     volumes = {"volume_parallelepiped": enc.parallelepiped_volume(dirs, bounds),
@@ -493,4 +503,5 @@ def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree
                                                        box)}
     limits = {name: int(np.count_nonzero(flags & bit)) for name, bit in LIMITS.items()}
     return Tree(domain, dirs, bounds, children, parent, level, flags, leaf_index,
-                np.ascontiguousarray(approx), options, p, scale, seconds, limits, volumes)
+                np.ascontiguousarray(approx), np.ascontiguousarray(tangents), options, p, scale,
+                seconds, limits, volumes)
