@@ -43,6 +43,9 @@ STACK = 128
 #: Retry stack size (sub-parts waiting), enough for ``retry_depth <= 8`` with 4-way splits.
 RETRY_STACK = 64
 
+#: Newton steps in a retried sub-part, as a multiple of ``max_iterations``: near a tangency
+#: the root is double and the iteration converges only linearly.
+RETRY_ITERATIONS = 3
 #: How far (in leaf widths) Newton's iterate may leave its leaf before it is drawn back.
 MARGIN = 0.5
 
@@ -120,11 +123,13 @@ def _start(s0, s1, s2, a0, a1, a2, b0, b1, b2, u0, v0, o0, o1, o2, d0, d1, d2):
 
 @numba.njit(**_JIT)
 def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter,
-            tol, out):
+            tol, out, patient=False):
     """Newton on F = s(u,v) - o - t d, clamped to the part. Returns (converged, steps);
     ``out`` gets (t, u, v, n) of the last evaluated point (n = s_u × s_v).
 
     Converged: ``max |F| <= tol[0] (tol[1] + max |s|)``, tol = (relative tolerance, size).
+    It gives up early when the residual grows twice in a row, or, unless ``patient`` (the
+    retries, near tangencies), when the iterate is drawn back to the border twice in a row.
     """
     u = _clamp(u, u_lo, u_hi)
     v = _clamp(v, v_lo, v_hi)
@@ -151,7 +156,7 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
         # part's border twice in a row (the root, if any, lies outside: another leaf has it)
         worse = worse + 1 if res >= prev else 0
         prev = res
-        if worse >= 2 or pinned >= 2:
+        if worse >= 2 or (pinned >= 2 and not patient):
             break
         # solve [s_u, s_v, -d] (du, dv, dt) = -F by Cramer's rule
         c0, c1, c2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0
@@ -342,8 +347,14 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
         hv = MARGIN * (c_hi - c_lo)
         e_lo, e_hi = max(root[0], a_lo - hu), min(root[1], a_hi + hu)
         f_lo, f_hi = max(root[2], c_lo - hv), min(root[3], c_hi + hv)
+        if not (e_lo <= u <= e_hi and f_lo <= v <= f_hi):
+            # the parallelogram is met outside (a grazing ray): start at the centre, at the
+            # ray's point nearest to it
+            u, v = 0.5 * a_lo + 0.5 * a_hi, 0.5 * c_lo + 0.5 * c_hi
+            t = ((rec[enc.P0] - o0) * d0 + (rec[enc.P0 + 1] - o1) * d1
+                 + (rec[enc.P0 + 2] - o2) * d2) / (d0 * d0 + d1 * d1 + d2 * d2)
         ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
-                            max_iter, tol, trial)
+                            RETRY_ITERATIONS * max_iter, tol, trial, True)
         counts[ITERATIONS] += steps
         if ok:
             inside = a_lo <= trial[U] <= a_hi and c_lo <= trial[V] <= c_hi

@@ -136,11 +136,11 @@ def _normal_error(prep, ref_uv, ref_k, fast_n, fast_k, sel) -> float:
         _, su, sv = placed.surface.kernels().evaluate(ref_uv[idx, 0], ref_uv[idx, 1], params)
         nr = np.cross(su, sv)
         nf = fast_n[idx]
-        lr = np.linalg.norm(nr, axis=1)
-        lf = np.linalg.norm(nf, axis=1)
-        ok = (lr > 0) & (lf > 0)
+        ok = (np.linalg.norm(nr, axis=1) > 0) & (np.linalg.norm(nf, axis=1) > 0)
         if not ok.any():
             continue
-        c = np.abs(np.einsum("ij,ij->i", nr[ok], nf[ok])) / (lr[ok] * lf[ok])
-        worst = max(worst, float(np.degrees(np.arccos(np.clip(c, 0.0, 1.0))).max()))
+        # the angle between the lines, as atan2(|a × b|, |a · b|): accurate near 0
+        cross = np.linalg.norm(np.cross(nr[ok], nf[ok]), axis=1)
+        dot = np.abs(np.einsum("ij,ij->i", nr[ok], nf[ok]))
+        worst = max(worst, float(np.degrees(np.arctan2(cross, dot)).max()))
     return worst if math.isfinite(worst) else 180.0
