@@ -166,7 +166,7 @@ def resolve(name_or_path: str | Path) -> Path:
     names = names + scenes
     close = difflib.get_close_matches(str(name_or_path), names, n=1)
     hint = f" (did you mean '{close[0]}'?)" if close else f"; samples: {', '.join(names)}"
-    raise SceneError(f"'{name_or_path}' is not a file and not a sample surface or scene{hint}")
+    raise SceneError(f"'{name_or_path}' is not a file and not a sample surface{hint}")
 
 
 def read_toml(path: Path) -> dict:

@@ -105,9 +105,11 @@ def containment_failures(folder, op):
     return len(vectors), failures
 
 
-_needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason=f"{SHARED} not found")
+# The bundled (Apache-2.0 and permissive) vectors always; the full set, LGPL files included,
+# where ../shared is beside the checkout (benchmarks/itf1788_tightness.py reports on it too).
 _CASES = ([pytest.param(DATA, op, id=f"bundled-{op}") for op in OPS]
-          + [pytest.param(SHARED, op, id=f"full-{op}", marks=_needs_shared) for op in OPS])
+          + ([pytest.param(SHARED, op, id=f"full-{op}") for op in OPS] if SHARED.is_dir()
+             else []))
 
 
 @pytest.mark.parametrize(("folder", "op"), _CASES)
