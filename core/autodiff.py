@@ -29,7 +29,7 @@ Examples
 
 from __future__ import annotations
 
-from core.expr import Graph
+from core.expr import FoldError, Graph, Node
 
 
 def tangents(g: Graph, outputs: list[int]) -> list[tuple[int | None, int | None]]:
@@ -54,6 +54,18 @@ def tangents(g: Graph, outputs: list[int]) -> list[tuple[int | None, int | None]
         du[i] = _tangent(g, i, du, "u")
         dv[i] = _tangent(g, i, dv, "v")
     return [(du[o], dv[o]) for o in outputs]
+
+
+def _log(g: Graph, f: int) -> int:
+    """``log(f)``, left unfolded when ``f`` is a constant without a finite logarithm.
+
+    ``pow(0, u)`` is a valid formula (0 for u > 0), but folding ``log(0)`` would raise; the
+    node is evaluated set-based instead (empty, and the kernel's domain flag is set).
+    """
+    try:
+        return g.op("log", f)
+    except FoldError:
+        return g.add(Node("log", (f,)))
 
 
 def _tangent(g: Graph, i: int, d: dict[int, int | None], var: str) -> int | None:
@@ -98,11 +110,13 @@ def _tangent(g: Graph, i: int, d: dict[int, int | None], var: str) -> int | None
         return div(sub(da[0], mul(i, da[1])), a[1])
     if name == "pown":  # (f^n)' = n f^(n-1) f'
         k = n.attr
+        if k == 0:  # f^0 = 1; the rule would divide by f (empty at f = 0)
+            return None
         return mul(op("mul", const(float(k)), op("pown", a[0], attr=k - 1)), da[0])
     if name == "pow":  # (f^g)' = g f^(g-1) f' + f^g log(f) g'
         minus_one = op("sub", a[1], const(1.0))
         return add(mul(op("mul", a[1], op("pow", a[0], minus_one)), da[0]),
-                   mul(op("mul", i, op("log", a[0])), da[1]))
+                   mul(op("mul", i, _log(g, a[0])), da[1]))
     if name == "sqrt":  # Eq. (3.8): (sqrt f)' = f' / (2 sqrt f)
         return div(da[0], op("mul", const(2.0), i))
     if name == "exp":

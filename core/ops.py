@@ -28,10 +28,12 @@ INTERVAL = {
 }
 
 #: Real form of each operation as numba source; ``{0}``, ``{1}``… are the operands.
+#: ``atan2`` adds 0.0 to y: a real 0 has no sign, so ``atan2(-0.0, -1)`` is pi, as in the
+#: interval form, not the -pi of IEEE 754.
 POINT = {
     "neg": "-{0}", "add": "{0} + {1}", "sub": "{0} - {1}", "mul": "{0} * {1}",
     "div": "{0} / {1}", "pow": "{0} ** {1}", "abs": "abs({0})",
-    "atan2": "math.atan2({0}, {1})", "min": "min({0}, {1})", "max": "max({0}, {1})",
+    "atan2": "math.atan2({0} + 0.0, {1})", "min": "min({0}, {1})", "max": "max({0}, {1})",
     "sign": "(1.0 if {0} > 0.0 else (-1.0 if {0} < 0.0 else 0.0))",
     "min_d": "({2} if {0} <= {1} else {3})", "max_d": "({2} if {0} >= {1} else {3})",
     **{f: f"math.{f}({{0}})" for f in ("sqrt", "exp", "log", "sin", "cos", "tan", "asin",
@@ -68,6 +70,8 @@ def point_pown(text: str, n: int) -> str:
         return f"{text} * {text} * {text}"
     if n == -1:
         return f"1.0 / {text}"
+    if n < 0:  # numba's x ** -k raises ZeroDivisionError at 0, even with error_model="numpy"
+        return f"1.0 / {text} ** {-n}"
     return f"{text} ** {n}"
 
 

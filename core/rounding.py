@@ -8,8 +8,8 @@ Elementary arithmetic (+ - * / sqrt) is rounded to nearest by IEEE 754 and then 
 an error-free transformation (TwoSum; Dekker's TwoProduct for *, / and sqrt): when the rounded
 result is exact it is returned unchanged, otherwise it is moved one double outward only on the
 side where the exact result lies. The excess is therefore 0 ulp. Outside the range where the
-transformation is exact (operands above 2**995, products below 2**-960) the functions fall back
-to one plain ``nextafter`` (1 ulp).
+transformation is exact (operands above 2**995, products below 2**-960 or above 2**1021) the
+functions fall back to one plain ``nextafter`` (1 ulp).
 
 Conventions of the bounds, as IEEE 1788 wants them:
 
@@ -107,6 +107,7 @@ _SPLIT = 134217729.0                     # 2**27 + 1, Veltkamp's splitter
 _EFT_BIG = 2.0**995                      # operands below this can be split
 _EFT_SMALL = 2.0**-1000                  # operands above this are normal with margin
 _EFT_PROD = 2.0**-960                    # products above this have a representable error
+_EFT_PROD_BIG = 2.0**1021                # products below this: a_hi b_hi cannot overflow
 _ONE_DOWN = float(np.nextafter(1.0, -INF))
 _ONE_UP = float(np.nextafter(1.0, INF))
 
@@ -154,7 +155,8 @@ def two_sum(a, b):
 def two_prod(a, b):
     """Dekker's TwoProduct: ``(p, e)``, ``p = fl(a b)``, ``a b = p + e`` exactly.
 
-    Exact when ``2**-1000 <= |a|, |b| <= 2**995`` and ``|p| >= 2**-960`` (:func:`_eft_ok`).
+    Exact when ``2**-1000 <= |a|, |b| <= 2**995`` and ``2**-960 <= |p| <= 2**1021``
+    (:func:`_eft_ok`); above that ``a_hi b_hi`` may overflow.
     """
     p = a * b
     c = _SPLIT * a
@@ -172,7 +174,7 @@ def _eft_ok(a, b, p):
     aa = abs(a)
     bb = abs(b)
     return (_EFT_SMALL <= aa <= _EFT_BIG and _EFT_SMALL <= bb <= _EFT_BIG
-            and abs(p) >= _EFT_PROD)
+            and _EFT_PROD <= abs(p) <= _EFT_PROD_BIG)
 
 
 # Addition and subtraction
