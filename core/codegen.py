@@ -44,6 +44,7 @@ from numba import types
 
 from core import ops
 from core.autodiff import tangents
+from core.cache import cache_dir
 from core.expr import Graph
 
 # The kernels are passed as first-class functions (POINT_FN, INTERVAL_FN) on purpose.
@@ -66,18 +67,6 @@ _FINGERPRINT_FILES = ("rounding.py", "interval.py", "interval_elementary.py", "o
                       "codegen.py")
 _lock = threading.Lock()
 _loaded: dict[str, Kernels] = {}
-
-
-def cache_dir() -> Path:
-    """Where generated kernels and numba's machine code are kept.
-
-    ``$PARATRACE_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/paratrace`` (``~/.cache``).
-    """
-    env = os.environ.get("PARATRACE_CACHE_DIR")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "paratrace"
 
 
 def _fingerprint() -> str:
