@@ -135,7 +135,35 @@ def build_parser() -> argparse.ArgumentParser:
     add_tree_options(v)
     add_trace_options(v)
     v.set_defaults(run=cmd_verify)
+
+    g = sub.add_parser(
+        "gui", help="the interactive application",
+        description="The pyvista application: the surface with the parallelepipeds of a tree "
+        "level (Figs. 6-7), the ray-traced image and its per-pixel iteration heatmap from "
+        "the same camera; sliders for the level, the tree and the surface's parameters; click "
+        "a box or a pixel to see how it was done. With --screenshot, draw the window "
+        "off-screen once, save it and exit.")
+    g.add_argument("scene", metavar="SCENE", nargs="?",
+                   help="a scene or surface file or a sample name (default: the goblet)")
+    g.add_argument("--screenshot", metavar="OUT.png", help="save the window and exit")
+    g.add_argument("--level", type=_count, metavar="N", help="tree level shown at first")
+    g.add_argument("--size", type=_size, metavar="WxH", help="size of the full render pass")
+    add_tree_options(g)
+    add_trace_options(g)
+    g.set_defaults(run=cmd_gui)
     return p
+
+
+def cmd_gui(args) -> int:
+    if args.screenshot:
+        _check_writable(args.screenshot, "--screenshot")
+        if not os.environ.get("DISPLAY"):
+            # without a display VTK tries X, warns, then falls back to Mesa's EGL: go there
+            os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    from app.gui import run
+
+    return run(args.scene, screenshot=args.screenshot, level=args.level, size=args.size,
+               **tree_options(args).as_dict(), **trace_options(args).as_dict())
 
 
 def add_trace_options(p: argparse.ArgumentParser) -> None:

@@ -1,0 +1,339 @@
+"""The GUI's controls: sliders and check boxes laid out in the control strip below the views.
+
+Thin helpers over pyvista's widgets (ECOSYSTEM.md (a), "Widgets") that fix their traps:
+
+- a slider fires its callback once at creation; :class:`Controls` swallows that call;
+- a slider's value is a float: integer and choice sliders snap to whole numbers and say the
+  choice in their title;
+- a logarithmic slider (the subdivision tolerance) shows the real value in its title;
+- positions are fractions of the strip, so the layout scales with the window.
+
+Every widget is kept under a name in :attr:`Controls.widgets`; tests drive them as a user
+does, through VTK events (``rep.SetValue(x); widget.InvokeEvent("EndInteractionEvent")``,
+``rep.SetState(s); widget.InvokeEvent("StateChangedEvent")``).
+"""
+
+from __future__ import annotations
+
+import math
+
+#: Colours of the controls (on the light strip).
+INK = (0.15, 0.15, 0.2)
+TUBE = (0.72, 0.74, 0.78)
+KNOB = (0.22, 0.42, 0.72)
+CHECK_ON = (0.22, 0.42, 0.72)
+CHECK_OFF = (0.8, 0.81, 0.84)
+
+
+class Controls:
+    """The widgets of one control strip (a pyvista subplot), by name.
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter
+    subplot : (row, col) of the strip
+    on_error : callable(Exception) -> None, told of any exception a callback raised
+    """
+
+    def __init__(self, plotter, subplot, on_error):
+        self.plotter = plotter
+        self.subplot = subplot
+        self.on_error = on_error
+        self.widgets: dict[str, object] = {}
+        self.labels: dict[str, object] = {}
+        self._boxes: dict[str, tuple[float, float]] = {}
+        self._last: dict[str, int] = {}  # the whole number an integer slider last reported
+        self._muted = False
+
+    # -- helpers ----------------------------------------------------------------------
+
+    def _scale(self) -> float:
+        """Text size relative to the design height of 600 pixels."""
+        return max(0.3, self.plotter.window_size[1] / 600.0)
+
+    def _guard(self, callback):
+        """Ignore calls while muted (creation, programmatic updates); report exceptions."""
+        def call(*args):
+            if self._muted:
+                return
+            try:
+                callback(*args)
+            except Exception as err:  # noqa: BLE001 - shown in the window, never a crash
+                self.on_error(err)
+        return call
+
+    def _style(self, rep, title_height: float) -> None:
+        rep.SetTitleHeight(title_height)
+        rep.SetLabelHeight(title_height)
+        for prop in (rep.GetTitleProperty(), rep.GetLabelProperty()):
+            prop.SetColor(*INK)
+            prop.SetBold(False)
+            prop.SetShadow(False)
+        rep.GetTubeProperty().SetColor(*TUBE)
+        rep.GetSliderProperty().SetColor(*KNOB)
+        rep.GetSelectedProperty().SetColor(0.9, 0.45, 0.1)
+        rep.GetCapProperty().SetColor(*TUBE)
+
+    def _add(self, name, callback, rng, value, title, box, interaction_event="end",
+             fmt=None):
+        x0, x1, y = box
+        self.plotter.subplot(*self.subplot)
+        self._muted = True
+        try:
+            widget = self.plotter.add_slider_widget(
+                self._guard(callback), rng, value=value, title=title, pointa=(x0, y),
+                pointb=(x1, y), style="modern", interaction_event=interaction_event,
+                fmt=fmt, title_height=0.12)
+        finally:
+            self._muted = False
+        rep = widget.GetRepresentation()
+        self._style(rep, 0.12)
+        rep.SetSliderLength(0.035)
+        rep.SetSliderWidth(0.05)
+        rep.SetTubeWidth(0.012)
+        rep.SetEndCapLength(0.0)
+        self.widgets[name] = widget
+        return widget
+
+    # -- slider kinds -----------------------------------------------------------------
+
+    def integer(self, name, callback, rng, value, title, box, live=False):
+        """An integer slider: snaps to whole numbers; ``callback(int)`` on release (or
+        while dragging with ``live``, only when the whole number changes)."""
+        self._last[name] = int(value)
+
+        def on_value(x, widget):
+            n = int(round(x))
+            widget.GetRepresentation().SetValue(n)
+            if n != self._last.get(name):
+                self._last[name] = n
+                callback(n)
+
+        w = self._add(name, lambda x, widget=None: None, rng, value, title, box,
+                      "always" if live else "end", fmt="%.0f")
+        self._rebind(w, on_value, "end")
+        if live:
+            self._rebind(w, on_value, "always")
+        return w
+
+    def logarithmic(self, name, callback, rng, value, title, box, digits=3):
+        """A slider over ``log10`` of ``rng``, whose title shows the value; ``callback(x)``
+        on release."""
+        lo, hi = math.log10(rng[0]), math.log10(rng[1])
+
+        def show(x):
+            return f"{title} {10 ** x:.{digits}g}"
+
+        def on_value(x, widget):
+            widget.GetRepresentation().SetTitleText(show(x))
+            callback(float(f"{10 ** x:.{digits}g}"))
+
+        w = self._add(name, lambda x: None, (lo, hi), math.log10(value), show(math.log10(value)),
+                      box)
+        w.GetRepresentation().ShowSliderLabelOff()
+        self._rebind(w, on_value, "end")
+        return w
+
+    def choice(self, name, callback, options, value, title, box):
+        """A slider over a list of strings; the title names the choice; ``callback(str)``
+        on release."""
+        options = list(options)
+
+        def show(k):
+            return f"{title}: {options[k]}"
+
+        def on_value(x, widget):
+            k = min(len(options) - 1, max(0, int(round(x))))
+            rep = widget.GetRepresentation()
+            rep.SetValue(k)
+            rep.SetTitleText(show(k))
+            callback(options[k])
+
+        k = options.index(value)
+        w = self._add(name, lambda x: None, (0, max(1, len(options) - 1)), k, show(k), box)
+        w.GetRepresentation().ShowSliderLabelOff()
+        self._rebind(w, on_value, "end")
+        return w
+
+    def real(self, name, callback, rng, value, title, box, fmt="%.3g"):
+        """A plain slider; ``callback(float)`` on release."""
+        w = self._add(name, lambda x: None, rng, value, title, box, fmt=fmt)
+        self._rebind(w, lambda x, widget: callback(float(x)), "end")
+        return w
+
+    def _rebind(self, widget, on_value, event):
+        """Observe the slider with ``on_value(value, widget)`` (pyvista's callback takes the
+        value only)."""
+        event_name = {"end": "EndInteractionEvent", "always": "InteractionEvent",
+                      "start": "StartInteractionEvent"}[event]
+        guarded = self._guard(on_value)
+        widget.AddObserver(event_name,
+                           lambda w, _e: guarded(w.GetRepresentation().GetValue(), w))
+
+    def set_value(self, name, value, title=None, rng=None) -> None:
+        """Move a slider without calling back (after a programmatic change)."""
+        rep = self.widgets[name].GetRepresentation()
+        if rng is not None:
+            rep.SetMinimumValue(rng[0])
+            rep.SetMaximumValue(rng[1])
+        rep.SetValue(value)
+        if name in self._last:
+            self._last[name] = int(round(value))
+        if title is not None:
+            rep.SetTitleText(title)
+
+    # -- check boxes ------------------------------------------------------------------
+
+    def checkbox(self, name, callback, value, label, box):
+        """A check box with its label to the right; ``callback(bool)`` on a click. ``box`` is
+        the (x, y) of its centre-left in fractions of the strip."""
+        pl = self.plotter
+        pl.subplot(*self.subplot)
+        bounds = self._button_bounds(box)
+        size = int(round(bounds[1] - bounds[0]))
+        widget = pl.add_checkbox_button_widget(
+            self._guard(callback), value=value, position=(bounds[0], bounds[2]), size=size,
+            border_size=max(2, int(size) // 6), color_on=CHECK_ON, color_off=CHECK_OFF,
+            background_color=(1.0, 1.0, 1.0))
+        vp = pl.renderer.GetViewport()
+        win_w = pl.window_size[0]
+        dx = 1.45 * size / max(1.0, (vp[2] - vp[0]) * win_w)
+        text = pl.add_text(label, position=(box[0] + dx, box[1] - 0.08), viewport=True,
+                           font_size=max(4, int(round(9 * self._scale()))), color=INK,
+                           name=f"label:{name}", render=False)
+        self.widgets[name] = widget
+        self.labels[name] = text
+        self._boxes[name] = box
+        return widget
+
+    def _button_bounds(self, box):
+        """Display bounds ``(x0, x1, y0, y1, 0, 0)`` of a check box at ``box``."""
+        pl = self.plotter
+        vp = pl.renderers[pl.renderers.loc_to_index(self.subplot)].GetViewport()
+        win_w, win_h = pl.window_size
+        size = max(8, int(round(17 * self._scale())))
+        px = (vp[0] + box[0] * (vp[2] - vp[0])) * win_w
+        py = (vp[1] + box[1] * (vp[3] - vp[1])) * win_h - size / 2
+        return [px, px + size, py, py + size, 0.0, 0.0]
+
+    def relayout(self) -> None:
+        """Put the check boxes back in place after the window changed size (sliders and
+        labels are placed in fractions and follow by themselves)."""
+        for name, box in self._boxes.items():
+            self.widgets[name].GetRepresentation().PlaceWidget(self._button_bounds(box))
+
+    def set_state(self, name, state: bool) -> None:
+        """Tick or untick a check box without calling back."""
+        self.widgets[name].GetRepresentation().SetState(int(bool(state)))
+
+    def remove(self, name) -> None:
+        """Switch a widget off and forget it (for the parameter sliders of a surface)."""
+        widget = self.widgets.pop(name, None)
+        if widget is None:
+            return
+        widget.Off()
+        owner = getattr(self.plotter, "widgets", self.plotter)  # pyvista >= 0.49: .widgets
+        for group in (owner.slider_widgets, owner.button_widgets):
+            if widget in group:
+                group.remove(widget)
+        self._boxes.pop(name, None)
+        label = self.labels.pop(name, None)
+        if label is not None:
+            self.plotter.subplot(*self.subplot)
+            self.plotter.remove_actor(label, render=False)
+
+
+# -- the app's controls ------------------------------------------------------------------
+
+#: Slider places in the strip: the five fixed sliders, then the surface's parameters.
+FIXED_SLIDERS = 5
+PARAM_SLOTS = 3
+
+
+def slider_row(n: int, y: float = 0.75, left: float = 0.012, right: float = 0.988):
+    """``n`` slider places ``(x0, x1, y)`` side by side across the strip."""
+    step = (right - left) / n
+    return [(left + k * step + 0.012, left + (k + 1) * step - 0.012, y) for k in range(n)]
+
+
+def checkbox_row(n: int, y: float = 0.38, left: float = 0.012, right: float = 0.9):
+    """``n`` check box places ``(x, y)``."""
+    step = (right - left) / n
+    return [(left + k * step, y) for k in range(n)]
+
+
+def surface_choices(app) -> list[str]:
+    """What the surface slider offers: the sample surfaces (and the scene shown, if it is
+    none of them)."""
+    from core.scene import sample_names
+
+    names = sample_names()
+    return names if app.scene_name in names else [app.scene_name] + names
+
+
+def _param_items(app):
+    for k, placed in enumerate(app.scene.surfaces):
+        for name, p in placed.surface.params.items():
+            yield k, name, p
+
+
+def slots(app) -> list:
+    """The strip's slider places (room for at least PARAM_SLOTS parameters)."""
+    n = FIXED_SLIDERS + max(PARAM_SLOTS, sum(1 for _ in _param_items(app)))
+    return slider_row(n)
+
+
+def param_sliders(app) -> None:
+    """One slider per parameter of the scene's surfaces (``param:NAME``, or
+    ``param:K:NAME`` in a scene of several surfaces); replaces the previous ones."""
+    import math
+
+    c = app.controls
+    for name in [n for n in c.widgets if n.startswith("param:")]:
+        c.remove(name)
+    multi = len(app.scene.surfaces) > 1
+    for (k, name, p), box in zip(_param_items(app), app.slider_slots[FIXED_SLIDERS:],
+                                 strict=False):
+        value = app.scene.surfaces[k].params.get(name, p.value)
+        lo, hi = p.min, p.max
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            span = abs(value) or 1.0
+            lo, hi = value - span, value + span
+        title = f"{app.scene.surfaces[k].surface.name}: {name}" if multi else name
+        c.real(f"param:{k}:{name}" if multi else f"param:{name}",
+               lambda x, k=k, name=name: app.set_param(name, x, surface=k),
+               (lo, hi), value, title, box)
+
+
+def layout(app) -> None:
+    """Every control of the strip, wired to the app's ``set_*`` methods."""
+    from app import gui
+
+    c = app.controls
+    app.slider_slots = slots(app)
+    b = iter(app.slider_slots)
+    tol = min(max(app.tree_options.tolerance, gui.TOLERANCE_RANGE[0]), gui.TOLERANCE_RANGE[1])
+    c.integer("level", app.set_level, (0, max(1, app.boxes.depth)), app.level,
+              "tree level", next(b), live=True)
+    c.logarithmic("tolerance", app.set_tolerance, gui.TOLERANCE_RANGE, tol, "tolerance",
+                  next(b))
+    c.integer("max_depth", app.set_max_depth, gui.MAX_DEPTH_RANGE,
+              min(app.tree_options.max_depth, gui.MAX_DEPTH_RANGE[1]), "max depth", next(b))
+    c.integer("max_iterations", app.set_max_iterations, gui.ITERATIONS_RANGE,
+              min(app.trace_options.max_iterations, gui.ITERATIONS_RANGE[1]),
+              "Newton iterations", next(b))
+    c.choice("surface", app.set_surface, surface_choices(app), app.scene_name, "surface",
+             next(b))
+    param_sliders(app)
+    checks = iter(checkbox_row(7))
+    c.checkbox("enclosure", lambda on: app.set_enclosure("box" if on else "parallelepiped"),
+               app.tree_options.enclosure == "box", "axis boxes", next(checks))
+    c.checkbox("reduce", app.set_reduce, app.tree_options.reduce, "reduction", next(checks))
+    c.checkbox("tightness", lambda on: app.set_colour_by("tightness" if on else "level"),
+               False, "colour: tightness", next(checks))
+    c.checkbox("cover", app.set_cover, False, "leaves above", next(checks))
+    c.checkbox("boxes", app.set_show_boxes, True, "enclosures", next(checks))
+    c.checkbox("parallelograms", app.set_show_parallelograms, False, "parallelograms",
+               next(checks))
+    c.checkbox("nodes", lambda on: app.set_heat_quantity("nodes" if on else "iterations"),
+               False, "heatmap: nodes", next(checks))

@@ -1,0 +1,416 @@
+"""The GUI's panels: view (a) with the surface, the enclosures and the inspector; the image
+panels (b) and (c); the control strip's status and error lines; picking.
+
+:class:`Panels` owns the actors and swaps their datasets; :class:`app.gui.App` owns the state
+and calls it. Actors are replaced by name (``add_mesh(..., name=...)``), all with
+``render=False``: the app draws once per change.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pyvista as pv
+from vtkmodules.vtkRenderingCore import vtkCellPicker
+
+from app.gui_inspector import part_construction, ray_geometry
+from app.gui_views import (
+    fit_image_camera,
+    image_quad,
+    image_texture,
+    parallelograms,
+    scale_top,
+    surface_preview,
+)
+from app.images import HEATMAP_CMAP, heatmap_rgb, srgb_encode
+
+#: Backgrounds: view (a) a soft gradient, the image panels and the strip plain.
+VIEW_TOP, VIEW_BOTTOM = (0.97, 0.97, 0.99), (0.80, 0.83, 0.88)
+PANEL_BG = (0.93, 0.93, 0.95)
+STRIP_BG = (0.985, 0.985, 0.99)
+INK = (0.12, 0.12, 0.16)
+ERROR_RED = (0.78, 0.08, 0.08)
+#: Colours of the construction, as the paper's figures: yellow end boxes of the u- and
+#: v-lines (Fig. 2), red corner boxes (Fig. 3), and the parallelepiped (Fig. 5).
+LINE_BOX = (0.98, 0.80, 0.10)
+CORNER_BOX = (0.86, 0.12, 0.12)
+PARALLELEPIPED = (0.10, 0.35, 0.80)
+PATCH = (0.95, 0.45, 0.15)
+#: The ray inspector: tested, entered and iterated nodes; the ray; Newton's iterates.
+TESTED, ENTERED, ITERATED = (0.55, 0.55, 0.6), (0.2, 0.55, 0.9), (0.95, 0.5, 0.05)
+RAY, ITERATE = (0.8, 0.05, 0.55), (0.05, 0.05, 0.05)
+BOX_OPACITY = 0.35
+BOX_EDGE = (0.1, 0.1, 0.15)
+BOX_EDGE_OPACITY = 0.9
+FADED_BOX_OPACITY = 0.06
+FADED_SURFACE_OPACITY = 0.35
+#: The heatmap panel's content is this much wider than the image (room for the colour bar).
+HEAT_ROOM = 1.24
+
+VIEW, BEAUTY, HEAT, STRIP = (0, 0), (0, 1), (0, 2), (1, 0)
+_INSPECT = ("patch", "lines", "line_boxes", "corners", "pp", "tested", "entered",
+            "iterated", "ray", "iterates", "hit")
+
+
+class Panels:
+    """Actors and datasets of the four subplots."""
+
+    def __init__(self, app):
+        self.app = app
+        self.pl = app.plotter
+        self.image_shown = None      # (width, height) of the image in the panels
+        self.image_camera = None     # the camera that image was traced with
+        self._picker = vtkCellPicker()
+        self._picker.SetTolerance(0.0005)
+        self._picker.PickFromListOn()
+
+    # -- layout ---------------------------------------------------------------------------
+
+    def _font(self, size: float) -> int:
+        return max(4, int(round(size * self.pl.window_size[1] / 600.0)))
+
+    def renderer(self, where):
+        self.pl.subplot(*where)
+        return self.pl.renderer
+
+    @property
+    def view(self):
+        return self.pl.renderers[self.pl.renderers.loc_to_index(VIEW)]
+
+    def view_aspect(self) -> float:
+        x0, y0, x1, y1 = self.view.GetViewport()
+        w, h = self.pl.window_size
+        return max(1e-3, (x1 - x0) * w) / max(1e-3, (y1 - y0) * h)
+
+    def build(self) -> None:
+        pl = self.pl
+        self.renderer(VIEW)
+        pl.set_background(VIEW_BOTTOM, top=VIEW_TOP, all_renderers=False)
+        for where in (BEAUTY, HEAT):
+            ren = self.renderer(where)
+            pl.set_background(PANEL_BG, all_renderers=False)
+            ren.SetInteractive(False)
+        ren = self.renderer(STRIP)
+        pl.set_background(STRIP_BG, all_renderers=False)
+        ren.SetInteractive(False)
+        self.show_error("")
+
+    def caption(self, where, text, name, position=(0.01, 0.945), size=8.0, color=INK,
+                backdrop=False):
+        """A line of text in a panel, at a position in the panel's fractions (on a light
+        backdrop where it lies over the scene)."""
+        self.renderer(where)
+        actor = self.pl.add_text(text, position=position, viewport=True,
+                                 font_size=self._font(size), color=color, name=name,
+                                 render=False)
+        if backdrop:
+            actor.prop.background_color = (1.0, 1.0, 1.0)
+            actor.prop.background_opacity = 0.75
+        return actor
+
+    # -- view (a) --------------------------------------------------------------------------
+
+    def show_surfaces(self) -> None:
+        """The tessellated previews (one actor per placed surface)."""
+        self.renderer(VIEW)
+        self.surface_actors = []
+        for k in range(getattr(self, "_n_surfaces", 0)):
+            self.pl.remove_actor(f"surface:{k}", render=False)
+        scene = self.app.scene
+        for k, placed in enumerate(scene.surfaces):
+            mesh = surface_preview(placed.surface, placed.params or None, placed.translate)
+            actor = self.pl.add_mesh(mesh, color=placed.color, smooth_shading=True,
+                                     specular=0.25, name=f"surface:{k}", reset_camera=False,
+                                     pickable=False, render=False,
+                                     backface_params={"color": placed.back})
+            self.surface_actors.append(actor)
+        self._n_surfaces = len(scene.surfaces)
+        self._surface_visibility()
+
+    def _surface_visibility(self) -> None:
+        for actor in getattr(self, "surface_actors", []):
+            actor.visibility = not self.app.show_parallelograms
+
+    def show_level(self) -> None:
+        """The enclosures of the chosen level, one grid of hexahedra."""
+        app = self.app
+        start_grid = app.boxes.grid(app.level, app.cover)
+        self.renderer(VIEW)
+        if "box / enclosure volume" in self.pl.scalar_bars:
+            self.pl.remove_scalar_bar("box / enclosure volume", render=False)
+        if app.colour_by == "tightness":
+            lo, hi = app.boxes.tightness_range
+            kw = {"scalars": "tightness", "cmap": "plasma", "clim": (lo, hi),
+                  "log_scale": True, "nan_color": (0.6, 0.6, 0.6)}
+        else:
+            kw = {"scalars": "level", "cmap": "turbo", "clim": (0, max(1, app.boxes.depth))}
+        faded = app.selection is not None
+        if start_grid.n_cells == 0:
+            self.pl.remove_actor("boxes", render=False)
+            self.box_actor = None
+        else:
+            self.box_actor = self.pl.add_mesh(
+                start_grid, opacity=FADED_BOX_OPACITY if faded else BOX_OPACITY, show_edges=True,
+                edge_color=BOX_EDGE, edge_opacity=BOX_EDGE_OPACITY, line_width=1,
+                lighting=True,
+                show_scalar_bar=False, name="boxes", reset_camera=False, render=False, **kw)
+            self.box_actor.visibility = app.show_boxes
+            if app.colour_by == "tightness" and app.show_boxes:
+                self.pl.add_scalar_bar("box / enclosure volume", mapper=self.box_actor.mapper,
+                                       vertical=False, position_x=0.55, position_y=0.04,
+                                       width=0.42, height=0.08, n_labels=3, fmt="%.3g",
+                                       title_font_size=self._font(11),
+                                       label_font_size=self._font(10), color=INK,
+                                       unconstrained_font_size=True, render=False)
+        n = start_grid.n_cells
+        kind = "parallelepipeds" if app.tree_options.enclosure == "parallelepiped" \
+            else "axis boxes"
+        level = f"level {app.level}" + (" and leaves above" if app.cover else "")
+        self.caption(VIEW, f"{app.prep.scene.name}: {n} {kind}, {level}", "caption:view")
+
+    def show_parallelograms(self) -> None:
+        """The leaves' parallelograms (Fig. 7); the preview surface hides while they show."""
+        self.renderer(VIEW)
+        if not self.app.show_parallelograms:
+            self.pl.remove_actor("parallelograms", render=False)
+        else:
+            meshes = [parallelograms(t, p.translate)
+                      for t, p in zip(self.app.prep.trees, self.app.scene.surfaces,
+                                      strict=True)]
+            mesh = meshes[0] if len(meshes) == 1 else pv.merge(meshes)
+            self.pl.add_mesh(mesh, color=(0.55, 0.78, 0.45), show_edges=True,
+                             edge_color=(0.2, 0.35, 0.15), line_width=1, name="parallelograms",
+                             reset_camera=False, pickable=False, render=False)
+        self._surface_visibility()
+
+    # -- image panels ------------------------------------------------------------------------
+
+    def show_image(self, image, preview: bool = False) -> None:
+        """The beauty image in (b), the heatmap with its colour bar in (c)."""
+        height, width = image.surface_index.shape
+        quad = image_quad(width, height)
+        add = {"lighting": False, "reset_camera": False, "pickable": False, "render": False}
+        self.renderer(BEAUTY)
+        self.pl.add_mesh(quad, texture=image_texture(srgb_encode(image.rgb)), name="beauty",
+                         **add)
+        hit = image.surface_index >= 0
+        if self.app.heat_quantity == "nodes":
+            values = image.nodes.astype(np.float64)
+            title = "nodes"
+            top = scale_top(values)
+            colours = heatmap_rgb(values, vmax=top)
+            mean = f"{values.mean():.1f} nodes per pixel"
+        else:
+            values = image.iterations.astype(np.float64)
+            title = "iterations"
+            top = scale_top(values[hit])
+            colours = heatmap_rgb(values, vmax=top, mask=hit)
+            mean = f"{image.stats['newton_iterations_per_hit']:.2f} per hit"
+        self.renderer(HEAT)
+        for old in [t for t in list(self.pl.scalar_bars.keys())
+                    if t in ("iterations", "nodes")]:
+            self.pl.remove_scalar_bar(old, render=False)
+        self.pl.add_mesh(quad, texture=image_texture(colours), name="heat", **add)
+        # the colour bar reads a lookup table: an invisible point carries it
+        scale = pv.PolyData(np.zeros((2, 3)))
+        scale.point_data["value"] = [0.0, top]
+        keeper = self.pl.add_mesh(scale, scalars="value", cmap=HEATMAP_CMAP, clim=(0, top),
+                                  show_scalar_bar=False, name="heat:scale", **add)
+        keeper.visibility = False
+        self.pl.add_scalar_bar(title, mapper=keeper.mapper, vertical=True, position_x=0.84,
+                               position_y=0.1, width=0.1, height=0.7, n_labels=5,
+                               fmt="%.0f", title_font_size=self._font(10),
+                               label_font_size=self._font(10), color=INK,
+                               unconstrained_font_size=True, render=False)
+        aspect = width / height
+        for where in (BEAUTY, HEAT):
+            # the same framing in both panels; room for the colour bar and the captions
+            ren = self.renderer(where)
+            fit_image_camera(ren, aspect * HEAT_ROOM, margin=1.16)
+            centre = 0.5 * aspect * (HEAT_ROOM if where == HEAT else 1.0)
+            ren.camera.focal_point = (centre, 0.53, 0.0)
+            ren.camera.position = (centre, 0.53, 10.0)
+        st = image.stats
+        what = "preview" if preview else "ray traced"
+        self.caption(BEAUTY, f"{what} {width}x{height}, {st['trace_seconds'] * 1e3:.0f} ms",
+                     "caption:beauty")
+        what_heat = "tree nodes visited" if title == "nodes" else "Newton iterations"
+        self.caption(HEAT, f"{what_heat} per pixel: {mean}", "caption:heat")
+        if not preview:
+            self.image_shown = (width, height)
+            self.image_camera = self.app.prep.camera
+
+    # -- inspector -------------------------------------------------------------------------
+
+    def _fade(self, faded: bool) -> None:
+        """Fade the level's boxes and the surface while the inspector shows a construction."""
+        if getattr(self, "box_actor", None) is not None:
+            self.box_actor.prop.opacity = FADED_BOX_OPACITY if faded else BOX_OPACITY
+        for actor in getattr(self, "surface_actors", []):
+            actor.prop.opacity = FADED_SURFACE_OPACITY if faded else 1.0
+
+    def clear_inspector(self) -> None:
+        self.renderer(VIEW)
+        for name in _INSPECT:
+            self.pl.remove_actor(f"inspect:{name}", render=False)
+        self.pl.remove_actor("inspect:text", render=False)
+        self.clear_pixel_marker()
+        self._fade(False)
+
+    def clear_pixel_marker(self) -> None:
+        for where in (BEAUTY, HEAT):
+            self.renderer(where)
+            self.pl.remove_actor("marker", render=False)
+
+    def show_part(self, k: int, node: int) -> None:
+        """Part ``node`` of surface ``k``: its patch, u- and v-lines, their end boxes, the
+        corner boxes and the parallelepiped (Figs. 2–5)."""
+        self.clear_inspector()
+        app = self.app
+        tree = app.prep.trees[k]
+        placed = app.scene.surfaces[k]
+        c = part_construction(placed.surface, tree.domain[node], placed.params or None,
+                              placed.translate, app.tree_options.enclosure,
+                              label=f"part {node} (level {tree.level[node]})")
+        pl = self.pl
+        self.renderer(VIEW)
+        self._fade(True)
+        add = {"reset_camera": False, "pickable": False, "render": False}
+        if c.patch.n_points:
+            pl.add_mesh(c.patch, color=PATCH, name="inspect:patch", **add)
+        if c.lines.n_points:
+            pl.add_mesh(c.lines, color=(0.05, 0.05, 0.05), line_width=3,
+                        name="inspect:lines", **add)
+        pl.add_mesh(c.line_boxes, color=LINE_BOX, opacity=0.45, show_edges=True,
+                    edge_color=(0.55, 0.42, 0.0), edge_opacity=1.0, line_width=2,
+                    name="inspect:line_boxes", **add)
+        pl.add_mesh(c.corner_boxes, color=CORNER_BOX, opacity=0.4, show_edges=True,
+                    edge_color=(0.5, 0.0, 0.0), edge_opacity=1.0, line_width=2,
+                    name="inspect:corners", **add)
+        if c.parallelepiped is not None:
+            pl.add_mesh(c.parallelepiped, color=PARALLELEPIPED, opacity=0.12,
+                        show_edges=True, edge_color=PARALLELEPIPED, edge_opacity=1.0,
+                        line_width=3, name="inspect:pp", **add)
+        self.caption(VIEW, c.summary, "inspect:text", position=(0.01, 0.015), size=6.5,
+                     backdrop=True)
+        self.construction = c
+        self.selection_bounds = c.line_boxes.bounds if c.parallelepiped is None \
+            else c.parallelepiped.bounds
+
+    def show_ray(self, i: int, j: int) -> None:
+        """The ray of pixel (i, j) of the shown image: the nodes it was tested against and
+        entered, the leaves iterated, the Newton iterates; a marker on the pixel."""
+        from core.camera import primary_rays
+        from core.intersect import trace_path
+
+        self.clear_inspector()
+        app = self.app
+        width, height = self.image_shown
+        if not (0 <= i < width and 0 <= j < height):
+            raise ValueError(f"pixel ({i}, {j}) outside the {width}x{height} image")
+        origin, dirs = primary_rays(self.image_camera, width, height)
+        d = dirs[j, i, 0]
+        paths = []
+        for tree, kern, placed in zip(app.prep.trees, app.prep.kernels, app.scene.surfaces,
+                                      strict=True):
+            shift = np.asarray(placed.translate, dtype=np.float64)
+            paths.append(trace_path(tree, kern, origin - shift, d,
+                                    options=app.prep.trace_options))
+        r = ray_geometry(paths, app.boxes.frames, [p.surface for p in app.scene.surfaces],
+                         [p.params or None for p in app.scene.surfaces],
+                         [np.asarray(p.translate, dtype=np.float64) for p in app.scene.surfaces],
+                         origin, d, far=2.0 * app.prep.size, label=f"pixel ({i}, {j})")
+        pl = self.pl
+        self.renderer(VIEW)
+        self._fade(True)
+        add = {"reset_camera": False, "pickable": False, "render": False}
+        if r.tested.n_cells:
+            pl.add_mesh(r.tested, style="wireframe", color=TESTED, line_width=1, opacity=0.5,
+                        name="inspect:tested", **add)
+        if r.entered.n_cells:
+            pl.add_mesh(r.entered, style="wireframe", color=ENTERED, line_width=2,
+                        name="inspect:entered", **add)
+        if r.iterated.n_cells:
+            pl.add_mesh(r.iterated, color=ITERATED, opacity=0.6, show_edges=True,
+                        edge_color=ITERATED, edge_opacity=1.0, line_width=2,
+                        name="inspect:iterated", **add)
+        pl.add_mesh(r.ray, color=RAY, line_width=3, name="inspect:ray", **add)
+        if r.iterates.n_points:
+            pl.add_mesh(r.iterates, color=ITERATE, point_size=10, line_width=2,
+                        render_points_as_spheres=True, style="points" if not
+                        r.iterates.n_lines else None, name="inspect:iterates", **add)
+        if r.hit is not None:
+            pl.add_mesh(pv.PolyData(r.hit[None]), color=RAY, point_size=13,
+                        render_points_as_spheres=True, name="inspect:hit", **add)
+        self.caption(VIEW, r.summary, "inspect:text", position=(0.01, 0.015), size=6.5,
+                     backdrop=True)
+        self._pixel_marker(i, j, width, height)
+        self.ray = r
+        self.selection_bounds = r.iterated.bounds if r.iterated.n_cells else r.ray.bounds
+
+    def _pixel_marker(self, i, j, width, height) -> None:
+        aspect = width / height
+        px, py = aspect / width, 1.0 / height
+        pad = max(px, py) * 1.5
+        x0, x1 = i * px - pad, (i + 1) * px + pad
+        y0, y1 = 1.0 - (j + 1) * py - pad, 1.0 - j * py + pad
+        ring = pv.MultipleLines(np.array([[x0, y0, 0.01], [x1, y0, 0.01], [x1, y1, 0.01],
+                                          [x0, y1, 0.01], [x0, y0, 0.01]]))
+        for where in (BEAUTY, HEAT):
+            self.renderer(where)
+            self.pl.add_mesh(ring, color=RAY, line_width=3, name="marker", lighting=False,
+                             reset_camera=False, pickable=False, render=False)
+
+    # -- picking ---------------------------------------------------------------------------
+
+    def _where(self, x, y):
+        w, h = self.pl.window_size
+        for where in (VIEW, BEAUTY, HEAT):
+            x0, y0, x1, y1 = self.pl.renderers[self.pl.renderers.loc_to_index(where)].GetViewport()
+            if x0 * w <= x < x1 * w and y0 * h <= y < y1 * h:
+                return where
+        return None
+
+    def pick_at(self, x, y) -> bool:
+        """Pick what lies under display position (x, y); True if something was picked."""
+        where = self._where(x, y)
+        if where == VIEW:
+            actor = getattr(self, "box_actor", None)
+            if actor is None or not actor.visibility:
+                return False
+            self._picker.InitializePickList()
+            self._picker.AddPickList(actor)
+            self._picker.Pick(x, y, 0, self.view)
+            cell = self._picker.GetCellId()
+            if cell < 0:
+                return False
+            data = pv.wrap(self._picker.GetDataSet()).cell_data
+            self.app.pick_part(int(data["node_id"][cell]), int(data["surface"][cell]))
+            return True
+        if where in (BEAUTY, HEAT) and self.image_shown is not None:
+            ren = self.pl.renderers[self.pl.renderers.loc_to_index(where)]
+            ren.SetDisplayPoint(x, y, 0)
+            ren.DisplayToWorld()
+            wx, wy, _, ww = ren.GetWorldPoint()
+            wx, wy = wx / ww, wy / ww
+            width, height = self.image_shown
+            aspect = width / height
+            i = int(math.floor(wx / aspect * width))
+            j = int(math.floor((1.0 - wy) * height))
+            if 0 <= i < width and 0 <= j < height:
+                self.app.pick_pixel(i, j)
+                return True
+        return False
+
+    # -- status ------------------------------------------------------------------------------
+
+    def show_status(self, text: str) -> None:
+        self.renderer(STRIP)
+        self.pl.add_text(text, position=(0.008, 0.04), viewport=True,
+                         font_size=self._font(8), color=INK, name="status", render=False)
+
+    def show_error(self, text: str) -> None:
+        self.renderer(STRIP)
+        self.pl.add_text(text, position=(0.008, 0.19), viewport=True,
+                         font_size=self._font(9), color=ERROR_RED, name="error", render=False)
