@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,6 +34,108 @@ from core.reference import HIT, MISS, UNDECIDED, ReferenceOptions, reference_tra
 DEPTH_TOLERANCE = 1e-9
 
 
+@dataclass
+class Reference:
+    """The certified nearest hit of every ray over all surfaces of a scene."""
+
+    status: np.ndarray      # (n,) int8: MISS, HIT or UNDECIDED
+    t_lo: np.ndarray        # (n,) no hit before t_lo
+    t_hi: np.ndarray        # (n,) for a HIT: the nearest hit is in [t_lo, t_hi]
+    uv: np.ndarray          # (n, 2) parameters of the certified hit
+    surface: np.ndarray     # (n,) index of its surface, -1 for none
+    boxes: int              # work: boxes examined
+    seconds: float
+
+
+@dataclass
+class Fast:
+    """The tracer's nearest hit of every ray over all surfaces of a scene."""
+
+    t: np.ndarray           # (n,) inf for a miss
+    normal: np.ndarray      # (n, 3) unnormalised
+    surface: np.ndarray     # (n,) -1 for a miss
+    counts: np.ndarray      # (n, 4) per-ray counters of core.intersect
+    seconds: float
+
+
+def reference_hits(prep, origin, dirs, options: ReferenceOptions | None = None,
+                   progress=None) -> Reference:
+    """Certified nearest hits of rays ``origin + t dirs`` (one origin) in a prepared scene."""
+    n = len(dirs)
+    status = np.full(n, MISS, np.int8)
+    lo = np.full(n, np.inf)
+    hi = np.full(n, np.inf)
+    uv = np.full((n, 2), np.nan)
+    which = np.full(n, -1)
+    boxes = 0
+    start = time.perf_counter()
+    for k, (placed, tree, kern) in enumerate(zip(prep.scene.surfaces, prep.trees,
+                                                prep.kernels, strict=True)):
+        o = np.asarray(origin) - np.asarray(placed.translate)
+        s = placed.surface
+        ref = reference_trace(kern, tree.params, (s.u[0], s.u[1], s.v[0], s.v[1]), o, dirs,
+                              0.0, np.inf, options)
+        boxes += int(ref.boxes.sum())
+        _combine(ref, k, status, lo, hi, uv, which)
+        if progress is not None:
+            progress(k + 1, len(prep.scene.surfaces))
+    return Reference(status, lo, hi, uv, which, boxes, time.perf_counter() - start)
+
+
+def fast_hits(prep, origin, dirs) -> Fast:
+    """The tracer's nearest hits of rays ``origin + t dirs`` in a prepared scene."""
+    n = len(dirs)
+    t = np.full(n, np.inf)
+    normal = np.full((n, 3), np.nan)
+    which = np.full(n, -1)
+    counts = np.zeros((n, 4), np.int64)
+    start = time.perf_counter()
+    for k, (placed, tree, kern) in enumerate(zip(prep.scene.surfaces, prep.trees,
+                                                prep.kernels, strict=True)):
+        o = np.asarray(origin) - np.asarray(placed.translate)
+        hits, c = trace(tree, kern, o[None], dirs, 0.0, np.inf, prep.trace_options)
+        better = hits[:, 0] < t
+        t[better] = hits[better, 0]
+        normal[better] = hits[better, 3:6]
+        which[better] = k
+        counts += c
+    return Fast(t, normal, which, counts, time.perf_counter() - start)
+
+
+def judge(prep, fast: Fast, ref: Reference, width: int) -> dict:
+    """Missed hits, false hits, wrong depths and the largest errors of ``fast`` against
+    ``ref`` (see the module docstring); ``pixels`` lists up to 20 failing pixels."""
+    n = len(fast.t)
+    fast_hit = np.isfinite(fast.t)
+    proven_hit = ref.status == HIT
+    missed = proven_hit & ~fast_hit
+    false_hit = (ref.status == MISS) & fast_hit
+    both = proven_hit & fast_hit
+    excess = np.zeros(n)
+    excess[both] = np.maximum(0.0, np.maximum(fast.t[both] - ref.t_hi[both],
+                                              ref.t_lo[both] - fast.t[both]))
+    wrong = both & (excess > DEPTH_TOLERANCE * prep.size)
+    depth_err = float(np.max(np.abs(fast.t[both] - 0.5 * (ref.t_lo[both] + ref.t_hi[both])),
+                             initial=0.0))
+    normal_err = _normal_error(prep, ref.uv, ref.surface, fast.normal, fast.surface,
+                               both & ~wrong)
+    bad = np.flatnonzero(missed | false_hit | wrong)
+    kinds = np.where(missed, "missed", np.where(false_hit, "false hit", "wrong depth"))
+    hit_iterations = fast.counts[fast_hit, 0]
+    return {
+        "rays": n, "hits": int(proven_hit.sum()), "missed": int(missed.sum()),
+        "false_hits": int(false_hit.sum()), "wrong_depth": int(wrong.sum()),
+        "undecided": int((ref.status == UNDECIDED).sum()),
+        "depth_error_max": depth_err,
+        "depth_error_max_relative": depth_err / prep.size,
+        "depth_excess_max": float(excess.max(initial=0.0)),
+        "normal_error_deg_max": normal_err,
+        "newton_iterations_per_hit": float(hit_iterations.mean()) if fast_hit.any() else 0.0,
+        "pixels": [(int(i % width), int(i // width), str(kinds[i])) for i in bad[:20]],
+        "passed": bool(not bad.size),
+    }
+
+
 def verify(prep, width: int, height: int, reference_options: ReferenceOptions | None = None,
            progress=None) -> dict:
     """Compare the tracer with the reference on the primary rays of a prepared scene.
@@ -43,66 +146,14 @@ def verify(prep, width: int, height: int, reference_options: ReferenceOptions | 
     """
     origin, dirs = primary_rays(prep.camera, width, height)
     d = np.ascontiguousarray(dirs.reshape(-1, 3))
-    n = len(d)
-    fast_t = np.full(n, np.inf)
-    fast_n = np.full((n, 3), np.nan)
-    fast_k = np.full(n, -1)
-    ref_status = np.full(n, MISS, np.int8)
-    ref_lo = np.full(n, np.inf)
-    ref_hi = np.full(n, np.inf)
-    ref_uv = np.full((n, 2), np.nan)
-    ref_k = np.full(n, -1)
-    start = time.perf_counter()
-    fast_seconds = 0.0
-    boxes = 0
-    for k, (placed, tree, kern) in enumerate(zip(prep.scene.surfaces, prep.trees,
-                                                prep.kernels, strict=True)):
-        o = np.asarray(origin) - np.asarray(placed.translate)
-        t0 = time.perf_counter()
-        hits, _ = trace(tree, kern, o[None], d, 0.0, np.inf, prep.trace_options)
-        fast_seconds += time.perf_counter() - t0
-        better = hits[:, 0] < fast_t
-        fast_t[better] = hits[better, 0]
-        fast_n[better] = hits[better, 3:6]
-        fast_k[better] = k
-        s = placed.surface
-        domain = (s.u[0], s.u[1], s.v[0], s.v[1])
-        ref = reference_trace(kern, tree.params, domain, o, d, 0.0, np.inf,
-                              reference_options)
-        boxes += int(ref.boxes.sum())
-        _combine(ref, k, ref_status, ref_lo, ref_hi, ref_uv, ref_k)
-        if progress is not None:
-            progress(k + 1, len(prep.scene.surfaces))
-    seconds = time.perf_counter() - start
-    fast_hit = np.isfinite(fast_t)
-    proven_hit = ref_status == HIT
-    proven_miss = ref_status == MISS
-    missed = proven_hit & ~fast_hit
-    false_hit = proven_miss & fast_hit
-    both = proven_hit & fast_hit
-    excess = np.zeros(n)
-    excess[both] = np.maximum(0.0, np.maximum(fast_t[both] - ref_hi[both],
-                                              ref_lo[both] - fast_t[both]))
-    wrong = both & (excess > DEPTH_TOLERANCE * prep.size)
-    depth_err = float(np.max(np.abs(fast_t[both] - 0.5 * (ref_lo[both] + ref_hi[both])),
-                             initial=0.0))
-    normal_err = _normal_error(prep, ref_uv, ref_k, fast_n, fast_k, both & ~wrong)
-    bad = np.flatnonzero(missed | false_hit | wrong)
-    kinds = np.where(missed, "missed", np.where(false_hit, "false hit", "wrong depth"))
-    return {
-        "scene": prep.scene.name, "width": width, "height": height, "rays": n,
-        "hits": int(proven_hit.sum()), "missed": int(missed.sum()),
-        "false_hits": int(false_hit.sum()), "wrong_depth": int(wrong.sum()),
-        "undecided": int((ref_status == UNDECIDED).sum()),
-        "depth_error_max": depth_err,
-        "depth_error_max_relative": depth_err / prep.size,
-        "depth_excess_max": float(excess.max(initial=0.0)),
-        "normal_error_deg_max": normal_err,
-        "reference_boxes_per_ray": boxes / n if n else 0.0,
-        "trace_seconds": fast_seconds, "verify_seconds": seconds,
-        "pixels": [(int(i % width), int(i // width), str(kinds[i])) for i in bad[:20]],
-        "passed": bool(not bad.size),
-    }
+    fast = fast_hits(prep, origin, d)
+    ref = reference_hits(prep, origin, d, reference_options, progress)
+    out = {"scene": prep.scene.name, "width": width, "height": height}
+    out.update(judge(prep, fast, ref, width))
+    out["reference_boxes_per_ray"] = ref.boxes / len(d) if len(d) else 0.0
+    out["trace_seconds"] = fast.seconds
+    out["verify_seconds"] = ref.seconds + fast.seconds
+    return out
 
 
 def _combine(ref, k, status, lo, hi, uv, which):
