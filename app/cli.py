@@ -136,6 +136,26 @@ def build_parser() -> argparse.ArgumentParser:
     add_trace_options(v)
     v.set_defaults(run=cmd_verify)
 
+    o = sub.add_parser(
+        "tradeoff", help="what accuracy costs in time",
+        description="Sweep the knobs that trade accuracy for time (tolerance, maximum depth, "
+        "Newton iterations and tolerance, enclosure kind, reduction, retries), one at a time "
+        "around the defaults; time each setting (compile, build, trace) and judge it against "
+        "the certified reference; print a table, write the CSV and a plot of error against "
+        "time with the Pareto front. Embree on N x N tessellations goes on the same axes when "
+        "the optional embreex package is installed.")
+    o.add_argument("scene", metavar="SCENE")
+    o.add_argument("-o", "--output", metavar="PLOT.png", help="the plot (default: none)")
+    o.add_argument("--csv", metavar="TABLE.csv", help="the table as CSV")
+    o.add_argument("--size", type=_size, default=(120, 90), metavar="WxH",
+                   help="image size where every setting is judged ray by ray against the "
+                   "reference (default 120x90)")
+    o.add_argument("--time-size", type=_size, default=(640, 480), metavar="WxH",
+                   help="image size whose primary rays are timed (default 640x480)")
+    o.add_argument("--meshes", type=_count_positive, nargs="*", default=[16, 64, 256],
+                   metavar="N", help="Embree tessellation sizes (default 16 64 256)")
+    o.set_defaults(run=cmd_tradeoff)
+
     g = sub.add_parser(
         "gui", help="the interactive application",
         description="The pyvista application: the surface with the parallelepipeds of a tree "
@@ -152,6 +172,61 @@ def build_parser() -> argparse.ArgumentParser:
     add_trace_options(g)
     g.set_defaults(run=cmd_gui)
     return p
+
+
+def cmd_tradeoff(args) -> int:
+    import csv
+    import io
+
+    from app import plots, tessellation
+    from app.files import atomic_output
+    from core.camera import primary_rays
+    from core.scene import load_scene
+    from core.tradeoff import pareto, run_sweep
+
+    scene = load_scene(args.scene)
+    for path, option in ((args.output, "-o"), (args.csv, "--csv")):
+        if path:
+            _check_writable(path, option)
+    width, height = args.size
+    from tqdm import tqdm
+    bar = tqdm(desc="tradeoff", unit="setting", leave=False, disable=None)
+
+    def progress(done, total):
+        bar.total = total
+        bar.update(done - bar.n)
+
+    rows, ref = run_sweep(scene, width, height, progress=progress, time_size=args.time_size)
+    bar.close()
+    if args.meshes and tessellation.available():
+        from core.render import prepare
+        base = prepare(scene)
+        origin, dirs = primary_rays(base.camera, width, height)
+        _, big = primary_rays(base.camera, *args.time_size)
+        rows += tessellation.embree_rows(base, origin, dirs.reshape(-1, 3), ref, width,
+                                         args.meshes, big.reshape(-1, 3))
+    elif args.meshes:
+        print("paratrace: note: embreex is not installed (pip install \".[bench]\"): no "
+              "tessellation on the axes", file=sys.stderr)
+    front = pareto(rows)
+    print(f"{scene.name}: errors on {width}x{height} primary rays (reference in "
+          f"{ref.seconds:.1f} s, {int((ref.status == 2).sum())} undecided), trace times on "
+          f"{args.time_size[0]}x{args.time_size[1]}")
+    print(plots.table(rows, front))
+    if args.csv:
+        buf = io.StringIO()
+        fields = list(rows[0].as_dict()) + ["pareto"]
+        w = csv.DictWriter(buf, fieldnames=fields)
+        w.writeheader()
+        for r, f in zip(rows, front, strict=True):
+            w.writerow({**r.as_dict(), "pareto": f})
+        with atomic_output(args.csv, "w") as fh:
+            fh.write(buf.getvalue())
+    if args.output:
+        plots.write_tradeoff_plot(args.output, rows, front,
+                                  f"{scene.name}: error against time, {width}x{height} rays")
+        print(f"wrote {args.output}")
+    return 0
 
 
 def cmd_gui(args) -> int:

@@ -122,6 +122,12 @@ def judge(prep, fast: Fast, ref: Reference, width: int) -> dict:
     bad = np.flatnonzero(missed | false_hit | wrong)
     kinds = np.where(missed, "missed", np.where(false_hit, "false hit", "wrong depth"))
     hit_iterations = fast.counts[fast_hit, 0]
+    # one number for the trade-off: the mean over rays of the depth error relative to the
+    # scene's size (0 within DEPTH_TOLERANCE), a missed or false hit counting as 1
+    err = np.zeros(n)
+    err[both] = np.abs(fast.t[both] - 0.5 * (ref.t_lo[both] + ref.t_hi[both])) / prep.size
+    err[err <= DEPTH_TOLERANCE] = 0.0            # right within the tolerance: exact
+    err[missed | false_hit] = 1.0
     return {
         "rays": n, "hits": int(proven_hit.sum()), "missed": int(missed.sum()),
         "false_hits": int(false_hit.sum()), "wrong_depth": int(wrong.sum()),
@@ -131,6 +137,7 @@ def judge(prep, fast: Fast, ref: Reference, width: int) -> dict:
         "depth_excess_max": float(excess.max(initial=0.0)),
         "normal_error_deg_max": normal_err,
         "newton_iterations_per_hit": float(hit_iterations.mean()) if fast_hit.any() else 0.0,
+        "error_mean": float(err.mean()) if n else 0.0,
         "pixels": [(int(i % width), int(i // width), str(kinds[i])) for i in bad[:20]],
         "passed": bool(not bad.size),
     }
