@@ -223,8 +223,9 @@ def cmd_tradeoff(args) -> int:
         with atomic_output(args.csv, "w") as fh:
             fh.write(buf.getvalue())
     if args.output:
-        plots.write_tradeoff_plot(args.output, rows, front,
-                                  f"{scene.name}: error against time, {width}x{height} rays")
+        plots.write_tradeoff_plot(
+            args.output, rows, front, f"{scene.name}: error on {width}x{height} rays against "
+            f"time for {args.time_size[0]}x{args.time_size[1]}")
         print(f"wrote {args.output}")
     return 0
 

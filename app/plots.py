@@ -29,10 +29,13 @@ def write_tradeoff_plot(path, rows, front, title: str) -> None:
         label = "paratrace (exact method)" if method == "paratrace" else \
             "Embree on an N×N tessellation"
         ax.scatter(xs, ys, marker=marker, color=colour, label=label, zorder=3)
-        for r, x, y in zip(sel, xs, ys, strict=True):
+        on_front = [f for r, f in zip(rows, front, strict=True) if r.method == method]
+        for r, x, y, f in zip(sel, xs, ys, on_front, strict=True):
+            if y == floor and not (f or r.knob == "default"):
+                continue                 # the exact settings crowd the floor: see the table
             text = "defaults" if r.knob == "default" else f"{r.knob}={r.value}"
             ax.annotate(text, (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7,
-                        color="0.25")
+                        color="0.25", rotation=0 if y > floor else 30)
     pts = sorted((max(r.seconds, 1e-4), max(r.error, floor)) for r, f in
                  zip(rows, front, strict=True) if f)
     if pts:

@@ -1,8 +1,11 @@
 """Benchmark of the tracer (Sect. 4): primary rays per second beside Embree on a tessellation.
 
 Usage: ``python benchmarks/trace.py [--surfaces torus raindrop cycloid] [--size 1000x750]
-[--mesh 512] [--tolerances 0.25 0.1 0.05]``. Embree comes from the optional ``embreex``
-package (``pip install ".[bench]"``); without it that column is left out.
+[--mesh 512] [--tolerances 0.25 0.1 0.05] [--pov 200x150]``. Embree comes from the optional
+``embreex`` package (``pip install ".[bench]"``); without it that column is left out. POV-Ray
+3.7 (Debian package ``povray``), where installed, renders its ``parametric`` object with the
+same formulas and camera at the ``--pov`` size on one thread (it is far slower), and its rays
+per second per thread are compared with paratrace's on one thread.
 
 For each surface, with the camera of its sample file, all primary rays of the image are
 intersected (no shading) with paratrace's tree on 1 and on 2 threads, and with Embree's BVH
@@ -69,6 +72,55 @@ def embree_rays_per_second(surface, o, d, n_mesh, repeat):
     return len(d) / sec, int((res["geomID"] >= 0).sum()), build
 
 
+def _pov_vector(p) -> str:
+    """Our right-handed z-up (x, y, z) as POV-Ray's left-handed y-up <x, z, y>."""
+    return f"<{p[0]!r}, {p[2]!r}, {p[1]!r}>"
+
+
+def povray_rays_per_second(scene, prep, w, h):
+    """(rays/s on one thread, seconds) of POV-Ray's parametric object, or None."""
+    import math
+    import shutil
+    import subprocess
+    import tempfile
+
+    if shutil.which("povray") is None:
+        return None
+    placed = scene.surfaces[0]
+    s, tree = placed.surface, prep.trees[0]
+    cam = prep.camera
+    hfov = math.degrees(2 * math.atan(math.tan(math.radians(cam.fov) / 2) * w / h))
+    lo, hi = tree.approx[:, :3].min(axis=0), tree.approx[:, :3].max(axis=0)
+    pad = 0.05 * (hi - lo) + 1e-3
+    lo, hi = lo - pad, hi + pad
+    decls = "".join(f"#declare {k} = {v!r};\n" for k, v in
+                    zip(s.params, tree.params.tolist(), strict=False))
+    src = f"""#version 3.7;
+global_settings {{ assumed_gamma 1.0 }}
+{decls}camera {{ perspective location {_pov_vector(cam.position)} look_at {_pov_vector(cam.look_at)}
+  sky <0, 1, 0> right x*{w / h!r} up y angle {hfov!r} }}
+light_source {{ {_pov_vector(cam.position)} color rgb 1 }}
+background {{ color rgb <0.2, 0.3, 0.6> }}
+parametric {{
+  function {{ {s.x} }}
+  function {{ {s.z} }}
+  function {{ {s.y} }}
+  <{s.u[0]!r}, {s.v[0]!r}>, <{s.u[1]!r}, {s.v[1]!r}>
+  contained_by {{ box {{ {_pov_vector(lo)}, {_pov_vector(hi)} }} }}
+  max_gradient 5 accuracy 0.001 precompute 12 x, y, z
+  pigment {{ color rgb <0.9, 0.6, 0.3> }}
+}}
+"""
+    with tempfile.TemporaryDirectory() as tmp:
+        pov = Path(tmp) / "s.pov"
+        pov.write_text(src)
+        t0 = time.perf_counter()
+        subprocess.run(["povray", f"+I{pov}", f"+O{Path(tmp) / 's.png'}", f"+W{w}", f"+H{h}",
+                        "-D", "+Q3", "-V", "-GA", "+WT1"], check=True, capture_output=True)
+        sec = time.perf_counter() - t0
+    return w * h / sec, sec
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--surfaces", nargs="+", default=["torus", "raindrop", "cycloid"])
@@ -76,6 +128,7 @@ def main(argv=None) -> int:
     ap.add_argument("--mesh", type=int, default=512)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--tolerances", type=float, nargs="+", default=[TreeOptions().tolerance])
+    ap.add_argument("--pov", default="200x150", help="POV-Ray image size ('' to skip)")
     args = ap.parse_args(argv)
     w, h = (int(x) for x in args.size.split("x"))
     threads = numba.config.NUMBA_NUM_THREADS
@@ -116,6 +169,13 @@ def main(argv=None) -> int:
             if emb:
                 print(f"{'':9s} Embree {args.mesh}x{args.mesh} grid: {emb[1]} hits "
                       f"(paratrace {int(hit.sum())}), BVH build {emb[2]:.3f} s")
+            if args.pov and tol == args.tolerances[0]:
+                pw, ph = (int(x) for x in args.pov.split("x"))
+                pov = povray_rays_per_second(scene, prep, pw, ph)
+                if pov:
+                    print(f"{'':9s} POV-Ray 3.7 parametric at {pw}x{ph}, 1 thread: "
+                          f"{pov[0]:.0f} rays/s ({pov[1]:.1f} s); paratrace 1 thread / "
+                          f"POV-Ray = {rates[0] / pov[0]:.0f}x")
     numba.set_num_threads(threads)
     print("newton %: share of the 2-thread trace time beyond a one-step run (Newton + "
           "retries); the rest is traversal and the start")
