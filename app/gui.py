@@ -38,6 +38,7 @@ from core.config import TraceOptions, TreeOptions
 from core.expr import FormulaError
 from core.render import prepare, render
 from core.scene import Light, SceneError, load_scene
+from core.verify import verify
 
 #: The window's default size in pixels.
 WINDOW_SIZE = (1500, 600)
@@ -46,6 +47,8 @@ WINDOW_SIZE = (1500, 600)
 RENDER_HEIGHT = 160
 #: The first pass after a camera change has this fraction of the full pass's width and height.
 PREVIEW_FACTOR = 3
+#: Size of the quick certified check after each change of a knob (the trade-off, live).
+QUICK_VERIFY = (24, 18)
 #: Seconds between low-resolution passes while the camera is being dragged.
 DRAG_INTERVAL = 0.12
 #: The default level: the deepest such that it and every level above have at most this many
@@ -120,6 +123,8 @@ class App:
         self.interactive = False
         self.drag_interval = DRAG_INTERVAL
         self._traced_view = None
+        self.quick_verify: dict | None = None
+        self._verify_due = True
         self._scene_from(scene_name)
         self.prep = prepare(self.scene, self.tree_options, self.trace_options)
         self.boxes = LevelBoxes(self.prep.trees, [p.translate for p in self.scene.surfaces])
@@ -189,6 +194,7 @@ class App:
         self.panels.show_level()
         self.panels.show_parallelograms()
         self._traced_view = None
+        self._verify_due = True
         self.refresh(progressive=False)
 
     # -- what the controls do ---------------------------------------------------------
@@ -246,6 +252,7 @@ class App:
         self.controls.set_value("max_iterations", int(n))
         self.prep.trace_options = self.trace_options
         self._traced_view = None
+        self._verify_due = True
         self.refresh(progressive=False)
         return None
 
@@ -317,6 +324,7 @@ class App:
         self.panels.show_level()
         self.panels.show_parallelograms()
         self._traced_view = None
+        self._verify_due = True
         self.refresh(progressive=False)
         return None
 
@@ -429,6 +437,12 @@ class App:
         width, height = self.render_size()
         self.image = self.trace(width, height)
         self._traced_view = self._view_state()
+        if self._verify_due:
+            # the trade-off, live: a quick certified check of the current knobs
+            t0 = time.perf_counter()
+            self.quick_verify = verify(self.prep, *QUICK_VERIFY)
+            self.timings["verify"] = time.perf_counter() - t0
+            self._verify_due = False
         self.panels.show_image(self.image)
         if self.selection and self.selection[0] == "pixel":
             self.panels.clear_pixel_marker()
@@ -479,6 +493,11 @@ class App:
             f"{st['width']}x{st['height']} in {st['trace_seconds']:.3f} s, "
             f"{st['newton_iterations_per_hit']:.2f} iterations/hit;  level {self.level}: "
             f"{lv['nodes']} {kind}, box/enclosure volume {ratio}")
+        q = self.quick_verify
+        if q is not None:
+            wrong = q["missed"] + q["false_hits"] + q["wrong_depth"]
+            verdict = "exact" if not wrong else f"{wrong} wrong, {q['missed']} missed"
+            self.status += f";  verify {q['width']}x{q['height']}: {verdict}"
         self.panels.show_status(self.status)
 
     # -- drawing ------------------------------------------------------------------------------

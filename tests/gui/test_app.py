@@ -39,6 +39,20 @@ def test_status_line_says_parts_depth_times_and_ratio(make_app):
     assert app.plotter.renderers[3].actors["status"].input == status
 
 
+def test_every_knob_change_is_checked_against_the_reference(make_app):
+    # the trade-off, live: a quick certified verify after each change of a knob
+    app = make_app("torus", level=4)
+    assert app.quick_verify["missed"] == 0 and "verify 24x18: exact" in app.status
+    before = app.timings["verify"]
+    app.trace_options = app.trace_options.__class__(newton_tolerance=1e-3)
+    app.prep.trace_options = app.trace_options
+    app.set_max_iterations(3)                  # a knob: traces and verifies again
+    assert app.timings["verify"] != before
+    q = app.quick_verify
+    assert q["wrong_depth"] > 0 and f"{q['wrong_depth'] + q['missed'] + q['false_hits']} " \
+        f"wrong" in app.status
+
+
 def test_sliders_do_not_fire_at_creation(make_app):
     app = make_app("torus")
     assert "rebuild" not in app.timings and "level" not in app.timings
