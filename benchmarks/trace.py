@@ -74,7 +74,7 @@ def embree_rays_per_second(surface, o, d, n_mesh, repeat):
 
 def _pov_vector(p) -> str:
     """Our right-handed z-up (x, y, z) as POV-Ray's left-handed y-up <x, z, y>."""
-    return f"<{p[0]!r}, {p[2]!r}, {p[1]!r}>"
+    return f"<{float(p[0])!r}, {float(p[2])!r}, {float(p[1])!r}>"
 
 
 def povray_rays_per_second(scene, prep, w, h):
@@ -93,7 +93,7 @@ def povray_rays_per_second(scene, prep, w, h):
     lo, hi = tree.approx[:, :3].min(axis=0), tree.approx[:, :3].max(axis=0)
     pad = 0.05 * (hi - lo) + 1e-3
     lo, hi = lo - pad, hi + pad
-    decls = "".join(f"#declare {k} = {v!r};\n" for k, v in
+    decls = "".join(f"#declare {k} = {float(v)!r};\n" for k, v in
                     zip(s.params, tree.params.tolist(), strict=False))
     src = f"""#version 3.7;
 global_settings {{ assumed_gamma 1.0 }}

@@ -28,6 +28,7 @@ from __future__ import annotations
 import ast
 import difflib
 import math
+import re
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -68,6 +69,16 @@ _FORBIDDEN = {
 }
 
 
+_EXPONENT = re.compile(r"[eE]([+-]?[0-9]+)$")
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters shown as escapes (``\\n``), so that an error that
+    quotes user input stays one line and sends no terminal escape sequence."""
+    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii")
+                   for ch in str(text))
+
+
 class FormulaError(ValueError):
     """A formula that cannot be accepted.
 
@@ -91,7 +102,7 @@ class FormulaError(ValueError):
         if self.column is not None:
             where += f", column {self.column}"
         prefix = f"{self.source}: " if self.source else ""
-        return f"{prefix}{where}: {self.message}"
+        return printable(f"{prefix}{where}: {self.message}")
 
 
 class FoldError(ArithmeticError):
@@ -281,22 +292,22 @@ class Graph:
         return sorted(seen)
 
     def depends_on(self, i: int) -> frozenset[str]:
-        """Which of ``u``, ``v`` node ``i`` depends on (cached)."""
-        cache = self.__dict__.setdefault("_deps", {})
-        out = cache.get(i)
-        if out is None:
-            n = self.nodes[i]
-            if n.op in ("u", "v"):
-                out = frozenset({n.op})
-            else:
-                out = frozenset().union(*(self.depends_on(a) for a in n.args))
-            cache[i] = out
-        return out
+        """Which of ``u``, ``v`` node ``i`` depends on (cached; iterative, since operands
+        always come before the node, so a long chain of ``[defs]`` cannot recurse)."""
+        deps = self.__dict__.setdefault("_deps", [])
+        for k in range(len(deps), i + 1):
+            n = self.nodes[k]
+            deps.append(frozenset({n.op}) if n.op in ("u", "v")
+                        else frozenset().union(*(deps[a] for a in n.args)))
+        return deps[i]
 
-    def to_text(self, i: int) -> str:
-        """Formula text of node ``i`` (for messages and the code generator's comments)."""
+    def to_text(self, i: int, depth: int = 0) -> str:
+        """Formula text of node ``i`` (for messages and the code generator's comments);
+        beyond 50 levels the rest is ``…``."""
         n = self.nodes[i]
-        a = [self.to_text(j) for j in n.args]
+        if depth > 50:
+            return "…"
+        a = [self.to_text(j, depth + 1) for j in n.args]
         if n.op == "const":
             return repr(n.value) if n.lo == n.hi else f"[{n.lo!r}, {n.hi!r}]"
         if n.op in ("u", "v"):
@@ -500,8 +511,18 @@ class _Parser:
         return acc
 
     def _exact(self, node: ast.Constant) -> Fraction:
-        """The exact rational a numeric literal stands for (from its text, not the double)."""
+        """The exact rational a numeric literal stands for (from its text, not the double).
+
+        A decimal exponent beyond ±400 is not expanded (``1e99999999`` would take minutes):
+        such a literal overflows, or lies below the smallest double, where ``10**-400``
+        encloses it as tightly."""
         text = self.segment(node).replace("_", "")
+        exponent = _EXPONENT.search(text)
+        if exponent and abs(int(exponent.group(1))) > 400:
+            if int(exponent.group(1)) > 0 and float(node.value) != 0.0:
+                raise self.error(f"number too large: '{text}'", node)
+            return Fraction(0) if float(text.split("e")[0].split("E")[0] or 0) == 0 else \
+                Fraction(1, 10**400)
         try:
             if text.lower().startswith(("0x", "0o", "0b")):
                 return Fraction(int(text, 0))

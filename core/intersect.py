@@ -127,9 +127,15 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
     """Newton on F = s(u,v) - o - t d, clamped to the part. Returns (converged, steps);
     ``out`` gets (t, u, v, n) of the last evaluated point (n = s_u × s_v).
 
-    Converged: ``max |F| <= tol[0] (tol[1] + max |s|)``, tol = (relative tolerance, size).
-    It gives up early when the residual grows twice in a row, or, unless ``patient`` (the
-    retries, near tangencies), when the iterate is drawn back to the border twice in a row.
+    Converged: ``max |F| <= tol[0] tol[1] + 8 eps (|s| + |o| + |t d|)`` with tol = (relative
+    tolerance, size): relative to the surface's size, plus the rounding floor of F itself
+    (a surface far from the origin cannot be resolved better), with F and s finite. The
+    converged point is refined by the step its own evaluation gives (no further evaluation;
+    near a tangency the residual divided by the grazing angle is the depth error, and this
+    step squares it). Where the Jacobian is singular (s_u = 0 at a pole) the step is a
+    damped least-squares one. It gives up early when the residual grows twice in a row, or,
+    unless ``patient`` (the retries, near tangencies), when the iterate is drawn back to the
+    border twice in a row.
     """
     u = _clamp(u, u_lo, u_hi)
     v = _clamp(v, v_lo, v_hi)
@@ -147,28 +153,29 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
         b0, b1, b2 = q[2], q[5], q[8]           # s_v
         size = max(abs(q[0]), abs(q[3]), abs(q[6]))
         res = max(abs(f0), abs(f1), abs(f2))
-        if res <= tol[0] * (tol[1] + size):
+        floor = 8 * 2.220446049250313e-16 * (size + max(abs(o0), abs(o1), abs(o2))
+                                            + abs(t) * max(abs(d0), abs(d1), abs(d2)))
+        done = res <= tol[0] * tol[1] + floor and math.isfinite(res)
+        if not done and (it == max_iter or not math.isfinite(res)):
+            break
+        if not done:
+            # fail fast: the residual grew twice in a row, or the iterate was drawn back to
+            # the part's border twice in a row (the root, if any, lies outside: another leaf
+            # has it)
+            worse = worse + 1 if res >= prev else 0
+            prev = res
+            if worse >= 2 or (pinned >= 2 and not patient):
+                break
+        ok, du, dv, dt = _step(a0, a1, a2, b0, b1, b2, d0, d1, d2, -f0, -f1, -f2)
+        if done:
+            if ok:                               # the free refinement
+                un = _clamp(u + du, u_lo, u_hi)
+                vn = _clamp(v + dv, v_lo, v_hi)
+                if un == u + du and vn == v + dv:
+                    u, v, t = un, vn, t + dt
             converged = True
             break
-        if it == max_iter:
-            break
-        # fail fast: the residual grew twice in a row, or the iterate was drawn back to the
-        # part's border twice in a row (the root, if any, lies outside: another leaf has it)
-        worse = worse + 1 if res >= prev else 0
-        prev = res
-        if worse >= 2 or (pinned >= 2 and not patient):
-            break
-        # solve [s_u, s_v, -d] (du, dv, dt) = -F by Cramer's rule
-        c0, c1, c2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0
-        det = -(a0 * c0 + a1 * c1 + a2 * c2)
-        if not abs(det) > 0.0 or not math.isfinite(det):
-            break
-        r0, r1, r2 = -f0, -f1, -f2
-        e0, e1, e2 = a1 * r2 - a2 * r1, a2 * r0 - a0 * r2, a0 * r1 - a1 * r0
-        du = -(r0 * c0 + r1 * c1 + r2 * c2) / det
-        dv = -(e0 * d0 + e1 * d1 + e2 * d2) / det
-        dt = -(e0 * b0 + e1 * b1 + e2 * b2) / det
-        if not (math.isfinite(du) and math.isfinite(dv) and math.isfinite(dt)):
+        if not ok:
             break
         un = u + du
         vn = v + dv
@@ -182,6 +189,55 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
     out[NY] = a2 * b0 - a0 * b2
     out[NZ] = a0 * b1 - a1 * b0
     return converged, steps
+
+
+@numba.njit(**_JIT)
+def _step(a0, a1, a2, b0, b1, b2, d0, d1, d2, r0, r1, r2):
+    """``(ok, du, dv, dt)`` solving [s_u, s_v, -d] (du, dv, dt) = r (r = -F).
+
+    Cramer's rule; where the matrix is singular to working precision (a vanishing tangent at
+    a pole, a ray in the tangent plane) the damped least-squares step
+    (JᵀJ + λI)⁻¹ Jᵀ r with λ = 1e-12 trace(JᵀJ) instead.
+    """
+    c0, c1, c2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0
+    det = -(a0 * c0 + a1 * c1 + a2 * c2)
+    na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    nb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+    nd = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if abs(det) > 1e-12 * (na * nb * nd) and math.isfinite(det):
+        e0, e1, e2 = a1 * r2 - a2 * r1, a2 * r0 - a0 * r2, a0 * r1 - a1 * r0
+        du = -(r0 * c0 + r1 * c1 + r2 * c2) / det
+        dv = -(e0 * d0 + e1 * d1 + e2 * d2) / det
+        dt = -(e0 * b0 + e1 * b1 + e2 * b2) / det
+    else:
+        # normal equations of J = [a, b, -d], damped
+        g00 = a0 * a0 + a1 * a1 + a2 * a2
+        g11 = b0 * b0 + b1 * b1 + b2 * b2
+        g22 = nd * nd
+        g01 = a0 * b0 + a1 * b1 + a2 * b2
+        g02 = -(a0 * d0 + a1 * d1 + a2 * d2)
+        g12 = -(b0 * d0 + b1 * d1 + b2 * d2)
+        lam = 1e-12 * (g00 + g11 + g22) + 1e-300
+        g00 += lam
+        g11 += lam
+        g22 += lam
+        h0 = a0 * r0 + a1 * r1 + a2 * r2
+        h1 = b0 * r0 + b1 * r1 + b2 * r2
+        h2 = -(d0 * r0 + d1 * r1 + d2 * r2)
+        m00 = g11 * g22 - g12 * g12
+        m01 = g02 * g12 - g01 * g22
+        m02 = g01 * g12 - g02 * g11
+        det3 = g00 * m00 + g01 * m01 + g02 * m02
+        if not (abs(det3) > 0.0 and math.isfinite(det3)):
+            return False, 0.0, 0.0, 0.0
+        m11 = g00 * g22 - g02 * g02
+        m12 = g01 * g02 - g00 * g12
+        m22 = g00 * g11 - g01 * g01
+        du = (m00 * h0 + m01 * h1 + m02 * h2) / det3
+        dv = (m01 * h0 + m11 * h1 + m12 * h2) / det3
+        dt = (m02 * h0 + m12 * h1 + m22 * h2) / det3
+    ok = math.isfinite(du) and math.isfinite(dv) and math.isfinite(dt)
+    return ok, du, dv, dt
 
 
 @numba.njit(**_JIT)
@@ -372,8 +428,9 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
             if alone:
                 continue
         elif ok:
-            # a root at or beyond the best: nothing nearer here if it is the only one
-            if trial[T] < tmin or alone:
+            # a root at or beyond the best (or before tmin): nothing else here if it is the
+            # only one
+            if alone:
                 continue
         else:
             counts[FAILURES] += 1
@@ -465,7 +522,9 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
                 continue                 # its region's only root (nearer ones lie elsewhere)
         elif ok:
             # a root at or beyond the best: the region may still hold a nearer one
-            if trial[T] < tmin or retry_depth == 0 or \
+            # (also when it is the ray's own origin, t < tmin: a secondary ray leaving the
+            # surface may meet the same leaf again)
+            if retry_depth == 0 or \
                     _alone(interval, p, tangents[k], trial, u_lo, u_hi, v_lo, v_hi, e_lo, e_hi,
                            f_lo, f_hi, d0, d1, d2):
                 continue
@@ -553,10 +612,10 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
     from core.config import TraceOptions
 
     options = options or TraceOptions()
-    o = np.ascontiguousarray(np.atleast_2d(np.asarray(origins, dtype=np.float64)))
-    d = np.ascontiguousarray(np.atleast_2d(np.asarray(directions, dtype=np.float64)))
+    o = np.atleast_2d(np.asarray(origins, dtype=np.float64))
+    d = np.atleast_2d(np.asarray(directions, dtype=np.float64))
     o, d = np.broadcast_arrays(o, d)
-    o, d = np.ascontiguousarray(o), np.ascontiguousarray(d)
+    o, d = np.array(o, order="C"), np.array(d, order="C")    # writable copies
     n = len(d)
     lo = np.empty(n)
     lo[:] = tmin

@@ -108,8 +108,15 @@ def prepare(scene: Scene, tree_options: TreeOptions | None = None,
 
 
 def _bounds(tree: Tree):
-    """An axis box around the surface: the leaves' parallelogram centres, padded."""
-    c = tree.approx[:, 0:3]
+    """An axis box around the surface: the corners of the leaves' parallelograms
+    s0 ± h_u s_u ± h_v s_v (a plane is one leaf: its centre alone would be a point)."""
+    leaf = tree.children[:, 0] < 0
+    dom = tree.domain[leaf]
+    hu = 0.5 * (dom[:, 1] - dom[:, 0])[:, None]
+    hv = 0.5 * (dom[:, 3] - dom[:, 2])[:, None]
+    ap = tree.approx[tree.leaf_index[leaf]]
+    s0, su, sv = ap[:, 0:3], hu * ap[:, 3:6], hv * ap[:, 6:9]
+    c = np.concatenate([s0 + su + sv, s0 + su - sv, s0 - su + sv, s0 - su - sv, s0])
     c = c[np.all(np.isfinite(c), axis=1)]
     if len(c) == 0:
         return np.full(3, np.nan), np.full(3, np.nan)
@@ -277,6 +284,9 @@ def render(prep: Prepared, width: int | None = None, height: int | None = None,
         length = np.linalg.norm(nn, axis=1, keepdims=True)
         with np.errstate(invalid="ignore", divide="ignore"):
             nn = nn / length
+        flat = (length[:, 0] == 0) | ~np.isfinite(length[:, 0])
+        flat &= np.isfinite(t[first])
+        nn[flat] = -d[first][flat]               # no normal at the hit (a pinch point)
         flip = np.einsum("ij,ij->i", nn, d[first]) > 0
         nn[flip] *= -1.0
         normal[rows] = nn.reshape(nr, width, 3)

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from core.codegen import Kernels, compile_kernels, surface_outputs
-from core.expr import FormulaError, Graph
+from core.expr import FormulaError, Graph, printable
 
 #: Folder of the sample surfaces shipped with paratrace.
 SAMPLE_DIR = Path(__file__).resolve().parent.parent / "sample_surfaces"
@@ -46,7 +46,7 @@ class SceneError(ValueError):
     def __str__(self) -> str:
         where = f"field '{self.field}': " if self.field else ""
         prefix = f"{self.source}: " if self.source else ""
-        return f"{prefix}{where}{self.message}"
+        return printable(f"{prefix}{where}{self.message}")
 
 
 @dataclass(frozen=True)
@@ -176,8 +176,12 @@ def read_toml(path: Path) -> dict:
             return tomllib.load(f)
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"TOML syntax error: {err}", source=str(path)) from None
+    except RecursionError:
+        raise SceneError("TOML nested too deeply", source=str(path)) from None
     except UnicodeDecodeError:
         raise SceneError("not a UTF-8 text file", source=str(path)) from None
+    except ValueError as err:                # e.g. an integer of more than 4300 digits
+        raise SceneError(f"TOML value not readable: {err}", source=str(path)) from None
     except OSError as err:
         raise SceneError(f"cannot read: {err.strerror}", source=str(path)) from None
 
@@ -227,8 +231,9 @@ def check_keys(table: dict, allowed, *, source=None, prefix: str = "") -> None:
             raise SceneError(f"unknown key{hint}", source=source, field=prefix + key)
 
 
-def constant(value, field_name: str, source=None) -> float:
-    """A number, or a formula of constants such as ``"5*pi"`` (DESIGN.md)."""
+def constant(value, field_name: str, source=None, side: str = "value") -> float:
+    """A number, or a formula of constants such as ``"5*pi"`` (DESIGN.md): its nearest
+    double, or with ``side = "lo"``/``"hi"`` the lower/upper bound of its enclosure."""
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise SceneError(f"expected a number or a constant formula, got {value!r}",
                          source=source, field=field_name)
@@ -242,14 +247,19 @@ def constant(value, field_name: str, source=None) -> float:
                          field=field_name)
     if not math.isfinite(node.value):
         raise SceneError("must be finite", source=source, field=field_name)
-    return node.value
+    return {"value": node.value, "lo": node.lo, "hi": node.hi}[side]
 
 
 def domain(value, name: str, source=None) -> tuple[float, float]:
-    """A parameter interval ``[lo, hi]`` with lo < hi."""
+    """A parameter interval ``[lo, hi]`` with lo < hi, enclosed outward: ``[-pi, pi]`` is
+    the doubles just outside ±π, so that a closed surface has no crack at its seam (the
+    double nearest π is 1.2e-16 short of it)."""
     if not isinstance(value, list) or len(value) != 2:
         raise SceneError("must be a list [lo, hi]", source=source, field=name)
     lo, hi = (constant(b, f"{name}[{k}]", source) for k, b in enumerate(value))
+    if lo < hi:
+        lo = constant(value[0], f"{name}[0]", source, side="lo")
+        hi = constant(value[1], f"{name}[1]", source, side="hi")
     if not lo < hi:
         raise SceneError(f"empty interval [{lo}, {hi}]: need lo < hi", source=source,
                          field=name)
@@ -298,10 +308,17 @@ def camera_from_dict(table, source=None) -> Camera:
     if not 0.0 < fov < 180.0:
         raise SceneError(f"{fov} is not in (0, 180) degrees", source=source,
                          field="camera.fov")
-    f = np.subtract(at, pos)
-    if not np.linalg.norm(f) > 0:
+    with np.errstate(all="ignore"):              # huge coordinates: judged below
+        f = np.subtract(at, pos)
+        norm_f = np.linalg.norm(f)
+        side = np.linalg.norm(np.cross(f, up))
+        norm_up = np.linalg.norm(up)
+    if not np.all(np.isfinite(f)) or not math.isfinite(norm_f) or not math.isfinite(side):
+        raise SceneError("position, look_at and up must be finite and not huge",
+                         source=source, field="camera")
+    if not norm_f > 0:
         raise SceneError("position and look_at coincide", source=source, field="camera")
-    if not np.linalg.norm(np.cross(f, up)) > 1e-12 * np.linalg.norm(f) * np.linalg.norm(up):
+    if not side > 1e-12 * norm_f * norm_up:
         raise SceneError("up is parallel to the viewing direction (or zero)", source=source,
                          field="camera.up")
     return Camera(pos, at, up, fov)

@@ -10,9 +10,10 @@ settings — or the test documents exactly why not and what the user sees. Singl
 tangent to a fold, through a pinch point or a pole, leaving the surface) are compared with the
 reference directly by :func:`assert_consistent`, and with analytic answers where there are any.
 
-Cases that fail today because of a bug in ``core/`` keep asserting the right behaviour and are
-marked ``xfail(strict=True)`` with the diagnosis in their reason: once the bug is fixed they
-XPASS, which fails the run, so the mark must then go.
+The suite found eight bugs in ``core/`` (an axial ray through a pole, re-hits of a secondary
+ray in its own leaf, surfaces far from the origin, infinite residuals taken for converged,
+framing a flat surface, a vanishing normal in the image, depth near a tangency, a crack at a
+seam whose bound is ``pi``); each test still asserts the right behaviour, and all pass.
 """
 
 import dataclasses
@@ -227,13 +228,6 @@ def test_sphere_poles_depth_is_exact():
     assert_consistent(hits, ref, 2.0, slack=1e-5)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "core/intersect.py: a ray exactly along the axis through the north pole (v = 0, where "
-    "sin(0) = 0 makes s_u exactly 0) never converges there: the Jacobian [s_u, s_v, -d] is "
-    "exactly singular, _newton stops at det = 0 in every leaf and every retried sub-part "
-    "(960 failed runs) and the ray settles on the south pole, t = 5 instead of 3. The "
-    "reference cannot decide the ray, so verify does not see it (the centre pixel of an "
-    "odd-sized image from a camera on the axis shows the inside of the far pole)."))
 def test_a_ray_along_the_axis_hits_the_sphere_pole(sphere):
     """A ray straight down the z-axis meets the sphere first at its north pole: t = 3 from
     (0, 0, 4), also as the centre pixel of a 49x37 image from a camera on the axis."""
@@ -383,7 +377,7 @@ def test_rays_grazing_the_torus():
     it), agree with the reference: certified misses are missed and certified hits found.
     The depth of a near-double root is known only to the residual tolerance (1e-12 of the
     size) over the angle between ray and surface: within 1.3e-9 of the size at 1e-6 inside
-    (see the xfail test below), 4e-8 at 1e-9 inside. Exactly tangent rays (offset 0) hit
+    (see the test below), 4e-8 at 1e-9 inside. Exactly tangent rays (offset 0) hit
     within 1e-5 of the double root."""
     t = load_surface("torus")
     prep = prepare(scene(t, Camera((0.0, -4.0, 0.0), (0.0, 0.0, 0.0), (0, 0, 1), 30.0)))
@@ -397,13 +391,6 @@ def test_rays_grazing_the_torus():
         assert_consistent(hits, ref, 2.8, slack=slack)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "core/intersect.py _newton stops on the residual (max|F| <= 1e-12 (size + |s|)); near a "
-    "tangency the depth error is that residual divided by the angle between ray and "
-    "surface: for rays 1e-6 inside the tangent of the torus it is up to 3.6e-9 (1.3e-9 of "
-    "the size), beyond verify's DEPTH_TOLERANCE of 1e-9, so verify would count such a pixel "
-    "as a wrong depth. One more Newton step after convergence (quadratic) or a stop on the "
-    "step |dt| would reach the enclosure."))
 def test_rays_just_inside_a_torus_tangent_get_the_depth_verify_demands():
     """Rays 1e-6 inside the tangent line at 40 random points of the torus meet it twice close
     together: the tracer's depth lies within verify's tolerance (1e-9 of the size) of the
@@ -502,14 +489,6 @@ def test_secondary_rays_of_a_torus_agree_with_the_reference():
     assert hits[blocked, 0].min() > 1e-3
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "core/intersect.py trace_one (and _retry): when Newton in a leaf converges to the ray's "
-    "own origin (t < tmin), the `elif ok:` branch skips the leaf at once (`trial[T] < tmin "
-    "or ...: continue`) without the uniqueness test, so a second root in the same leaf, in "
-    "[tmin, best), is never searched: a shadow or reflection ray leaving the surface at a "
-    "shallow angle misses the nearby re-hit (light leaks, reflections missing). A root "
-    "before tmin proves nothing about roots after it: it should skip the leaf only when "
-    "_alone() holds."))
 def test_a_ray_leaving_the_surface_finds_the_re_hit_in_its_own_part():
     """A ray leaving the torus at (u, v) = (0.8515, 0.1179) 3 degrees into the tube meets it
     again at t = 0.0474 (certified), in the same leaf of the tree: the tracer, started at
@@ -618,21 +597,13 @@ def offset_torus():
 def test_formula_offset_by_1e6_shows_the_same_picture():
     """A torus whose x formula adds 1e6 (the camera moved along): the picture matches the
     one at the origin — same hit mask up to 3 pixels, depths within 1e-4 (relative 1e-5 of
-    the torus's size; see the xfail test below for why not closer), no NaN pixel."""
+    the torus's size; see the test below), no NaN pixel."""
     t = load_surface("torus")
     base = rendered(prepare(scene(t, t.camera)), 64, 48)
     img = rendered(offset_torus(), 64, 48)
     assert_same_picture(base, img, depth_rtol=1e-4, rgb_atol=1e-3)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "core/intersect.py _newton: convergence is `max|F| <= tol * (size + max|s|)`, so 1e6 in "
-    "a formula makes the absolute tolerance 1e-12 * 1e6 = 1e-6, four orders above the "
-    "rounding of coordinates near 1e6 (ulp 1.2e-10): Newton stops early and 922 of 1382 "
-    "hits at 64x48 lie outside the certified depth enclosure by more than verify's 1e-9 of "
-    "the size (largest error 6e-5). With newton_tolerance 1e-15 only 2 grazing rays remain: "
-    "the tolerance wants an absolute part (tol * size) plus a few ulps of |s|, and verify's "
-    "depth tolerance may need the ulps of the coordinates too."))
 def test_formula_offset_by_1e6_agrees_with_the_reference():
     """The torus whose x formula adds 1e6: verify shows 0 missed, 0 false, 0 wrong depth,
     as for the same torus at the origin."""
@@ -678,13 +649,6 @@ def test_sqrt_at_the_domain_edge():
     verified(prep)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "core/intersect.py _newton: where a formula is infinite (z = 0.2*log(u) at u = 0) the "
-    "residual is inf and so is max|s|, and `inf <= tol * (size + inf)` is true: an iterate "
-    "clamped to u = 0 counts as converged, at a point that is not on the surface (t = 69, "
-    "y = 66 for v in [0, 1]), whose normal s_u x s_v is NaN: at 24x18 the picture has 25 "
-    "hit pixels without a normal and verify finds 25 false hits (174 at 64x48). The test "
-    "must require a finite residual (and finite s)."))
 def test_log_at_the_domain_edge():
     """z = 0.2*log(u) with u in [0, 1]: the sheet falls to -infinity at the domain's edge
     u = 0. The parts there stay unbounded (singular_width reported); the picture has no NaN
@@ -714,7 +678,9 @@ def test_a_constant_coordinate_gives_a_plane():
     obliquely and at a grazing 6 degrees, the hits are exactly the rays that meet the
     square (away from its edges) at t = (2 - o_z) / d_z (error < 1e-12); verify 0 missed, 0
     false, 0 wrong depth. From a camera in the plane (the centre row of an odd-sized image
-    lies in it) nothing is hit and nothing is NaN; the reference leaves that row undecided."""
+    lies in it) only rays lying in the plane may hit — at a true point of the square, as
+    every point of such a ray's path in the square is one — nothing is NaN; the reference
+    leaves that row undecided."""
     s = Surface.from_formulas("u", "v", "2", u=(-1, 1), v=(-1, 1), name="plane z = 2")
     prep = prepare(scene(s, Camera((0.3, -3.0, 3.5), (0.0, 0.0, 2.0), (0, 0, 1), 40.0)))
     for cam in (prep.camera, Camera((0.0, -3.0, 2.3), (0.0, 0.0, 2.0), (0, 0, 1), 20.0)):
@@ -733,23 +699,36 @@ def test_a_constant_coordinate_gives_a_plane():
         verified(view)
     edge_on = with_camera(prep, Camera((0.0, -3.0, 2.0), (0.0, 0.0, 2.0), (0, 0, 1), 30.0))
     img = rendered(edge_on, 48, 37)
-    assert not np.any(img.surface_index >= 0)
+    hit = img.surface_index >= 0
+    assert not np.any(np.delete(hit, 18, axis=0))      # only rays lying in the plane
+    d = directions(edge_on, 48, 37)[hit]
+    q = np.asarray(edge_on.camera.position) + img.depth[hit][:, None] * d
+    assert np.all(np.abs(q[:, 2] - 2.0) < 1e-12) and np.all(np.abs(q[:, :2]) <= 1 + 1e-12)
     r = verified(edge_on, 48, 37)
     assert r["undecided"] <= 48
 
 
 def test_a_surface_that_degenerates_to_a_curve():
     """x = u, y = u, z = 0: the whole square maps onto a segment (s_v = 0 everywhere), an
-    area of zero. A picture of it shows nothing: no pixel hits, none is NaN, and verify
-    agrees (no certified hit, 0 false hits; the rays near the segment are undecided). A ray
+    area of zero. A picture of it shows next to nothing: only pixels whose rays pass exactly
+    through the segment (here the diagonal i + j = 41 of a 48x36 image) meet it, at true
+    points; none is NaN, and verify agrees (no certified hit, 0 false hits; the rays near
+    the segment are undecided). A ray
     through the segment exactly may meet it: the tracer then reports the true point of the
     segment (never a point off it), and a ray beside it misses."""
     s = Surface.from_formulas("u", "u", "0", u=(-1, 1), v=(-1, 1), name="segment")
     prep = prepare(scene(s, Camera((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), (0, 1, 0), 40.0)))
     img = rendered(prep)
-    assert not np.any(img.surface_index >= 0)
+    # the pixel rays with i + j = 41 pass exactly through the segment: they may meet it, at
+    # true points; no other pixel does
+    hit = img.surface_index >= 0
+    jj, ii = np.nonzero(hit)
+    assert np.all(ii + jj == 41)
+    d = directions(prep, *SIZE)[hit]
+    q = np.asarray(prep.camera.position) + img.depth[hit][:, None] * d
+    assert np.all(np.abs(q[:, 0] - q[:, 1]) < 1e-12) and np.all(np.abs(q[:, 2]) < 1e-12)
     r = verified(prep)
-    assert r["hits"] == 0
+    assert r["hits"] == 0 and r["false_hits"] == 0
     o = np.array([[0.3, 0.3, 2.0], [0.0, 0.0, 2.0], [-0.5, -0.5, -1.0], [0.2, -3.0, 0.0],
                   [0.3, 0.31, 2.0], [2.0, 2.0, 1.0]])
     d = np.array([[0, 0, -1], [0, 0, -1], [0, 0, 1], [0, 1, 0], [0, 0, -1], [0, 0, -1.0]])
@@ -763,12 +742,6 @@ def test_a_surface_that_degenerates_to_a_curve():
 
 # -- bugs found by this suite, pinned --------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason=(
-    "core/render.py _bounds: the framing box is made of the leaves' parallelogram centres "
-    "only; a flat surface is one leaf, so the box is a point, framing_camera puts the camera "
-    "1e-300 from look_at, the ray directions are NaN (RuntimeWarnings leak), the picture is "
-    "empty and verify raises 'origins and dirs must be finite'. The box should include each "
-    "leaf's parallelogram corners (approx s0 +- a +- b)."))
 @pytest.mark.parametrize("formulas", [("u", "v", "2"), ("u", "u", "0")],
                          ids=["plane", "curve"])
 def test_a_flat_surface_is_framed_automatically(formulas):
@@ -785,11 +758,6 @@ def test_a_flat_surface_is_framed_automatically(formulas):
     verified(prep)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "core/render.py render(): the normal AOV is s_u x s_v divided by its length without the "
-    "fallback _shade uses, so a hit where the normal is exactly 0 (the Whitney umbrella's "
-    "pinch point hit along the axis, a point of a degenerate surface) has NaN in N.x N.y N.z "
-    "though DESIGN.md keeps NaN for misses (the colour is finite: _shade faces the ray)."))
 @pytest.mark.parametrize(("name", "position"), [("whitney", (0.0, 0.0, -3.0))])
 def test_a_hit_where_the_normal_vanishes_has_a_unit_normal(name, position):
     """The centre pixel of a 49x37 image from a camera on the z-axis hits the Whitney
@@ -801,15 +769,6 @@ def test_a_hit_where_the_normal_vanishes_has_a_unit_normal(name, position):
     assert np.linalg.norm(img.normal[18, 24]) == pytest.approx(1.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the seam of the rain drop: its domain u = [-pi, pi] is rounded to the double pi, 1.2e-16 "
-    "short of the real one, so the real surface has a crack of 2.4e-16 rad along u = +-pi "
-    "(sin(+-pi_double) != 0). The reference proves the rays of the seam's plane y = 0 (the "
-    "centre row when the camera looks down the axis) pass through it, MISS; the tracer's "
-    "tolerance closes the crack and hits, so verify counts 10 false hits at 49x37 though the "
-    "picture is the closed drop the user meant. core/scene.py could widen domain bounds "
-    "given as formulas of inexact constants outward (as STYLE.md asks for literals), or "
-    "core/verify.py could accept hits within the tracer's tolerance of the domain."))
 def test_rain_drop_seen_along_its_axis_has_no_crack_at_the_seam():
     """Looking down the rain drop's axis at 49x37, the central row lies in the plane of the
     seam u = +-pi: the drop is closed there (every ray of the silhouette's interior hits) and
