@@ -18,7 +18,7 @@ import numpy as np
 
 from app.files import atomic_output
 from core.config import ENCLOSURES, TraceOptions, TreeOptions
-from core.expr import FormulaError, Graph
+from core.expr import FormulaError, Graph, printable
 from core.scene import SceneError, Surface, load_surface, resolve, sample_names
 
 #: Joins the two values of ``--u LO HI`` into one argparse token (see :func:`_join_pairs`).
@@ -649,14 +649,14 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(_join_pairs(argv))
         return args.run(args)
     except UsageError as err:
-        print(str(err), file=sys.stderr)
+        print(printable(str(err)), file=sys.stderr)
     except (FormulaError, SceneError) as err:
         print(f"paratrace: {err}", file=sys.stderr)
     except BrokenPipeError:            # `paratrace ... | head`: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except OSError as err:             # an output file that cannot be written
-        print(f"paratrace: {err}", file=sys.stderr)
+        print(printable(f"paratrace: {err}"), file=sys.stderr)
     return 2
 
 

@@ -29,6 +29,7 @@ import ast
 import difflib
 import math
 import re
+import warnings
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -387,7 +388,9 @@ class _Parser:
         self.offsets.append(len(text))
         source = "".join(parsed)
         try:
-            tree = ast.parse(source.strip(), mode="eval")
+            with warnings.catch_warnings():      # "invalid decimal literal" for 1or u
+                warnings.simplefilter("ignore", SyntaxWarning)
+                tree = ast.parse(source.strip(), mode="eval")
         except SyntaxError as err:
             raise self._syntax_error(source, err) from None
         except (RecursionError, MemoryError, ValueError):
