@@ -28,11 +28,9 @@ A generated input that happens to be valid is recognised (by the formula parser 
 loader, which compile nothing) and counted, never failed; valid formulas are not run through
 ``enclose`` because each would compile kernels.
 
-Newlines in command-line options other than formulas and scene names are kept out of the
-generators: they trip a bug pinned by a strict ``xfail`` test at the end of this file (as is
-a number directly followed by a keyword, ``1or u``, which the formula mutations reach only in
-longer runs). Long
-chains of defs are pinned there too, not generated (valid ones would compile for minutes).
+The bugs this fuzzing found are pinned, with their smallest reproductions, by the tests at
+the end of this file; long chains of defs are pinned there rather than generated (valid ones
+would compile for minutes).
 """
 
 from __future__ import annotations
@@ -403,7 +401,8 @@ def hostile_atoms(marker: str):
         "tan(pi/2)", "1e308*10", "1e999", "0x1p5", "1__0", "07", "1e", ".e1", "u**", "**u",
         "sin()", "atan2(u)", "pow(u)", "min(u)", "sin(u, v)", "u(2)", "pi(1)", "e(u)",
         "sin", "sin(u)(v)", "(u)(v)", "sin(*[u])", "max(*[u, v])", "min(**{})",
-        "sin(x=u)", "max(u, v, key=abs)", "pow(u, 2, mod=3)",
+        "sin(x=u)", "max(u, v, key=abs)", "pow(u, 2, mod=3)", "1or u", "0in(u)",
+        "2if u else v", "1and v", "1is u",
     ]
     return st.one_of(
         st.sampled_from(fixed),
@@ -1200,9 +1199,9 @@ def test_fuzz_ran_at_least_1000_inputs(capsys):
 
 
 # -- bugs this fuzzing found, pinned with their smallest reproductions ------------------------
-# At 239a1ed every test of this section but the one on domains failed; 58d472f fixes all but
-# the ones marked xfail (drop a mark when its bug is fixed). The one on domains caught a
-# regression of 58d472f's outward domain bounds while that change was in progress.
+# At 239a1ed every test of this section but the one on domains failed (58d472f and 7944e61
+# fix them); the one on domains caught a regression of 58d472f's outward domain bounds while
+# that change was in progress.
 
 BASE_SURFACE = 'x = "u"\ny = "v"\nz = "0"\nu = [0, 1]\nv = [0, 1]\n'
 
