@@ -414,6 +414,10 @@ def _param_values(surface: Surface, params: dict[str, str], command: str) -> np.
         node = g.nodes[g.parse(text, field=f"--param {name}")]
         if node.op != "const":
             raise UsageError(f"paratrace {command}: --param {name} must be a constant")
+        spec = surface.params[name]
+        if not spec.min <= node.value <= spec.max:
+            raise UsageError(f"paratrace {command}: --param {name} = {node.value:g} is outside "
+                             f"[{spec.min:g}, {spec.max:g}]")
         values[names.index(name)] = node.value
     return values
 

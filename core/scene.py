@@ -506,6 +506,10 @@ def _placed(table, k: int, path: Path | None) -> PlacedSurface:
             raise SceneError(f"unknown parameter{hint}", source=source,
                              field=f"{prefix}params.{name}")
         params[name] = constant(value, f"{prefix}params.{name}", source)
+        spec = surface.params[name]
+        if not spec.min <= params[name] <= spec.max:
+            raise SceneError(f"value {params[name]:g} outside [min, max] = [{spec.min:g}, "
+                             f"{spec.max:g}]", source=source, field=f"{prefix}params.{name}")
     return PlacedSurface(surface, color, back, mirror, translate, params)
 
 

@@ -99,6 +99,7 @@ def test_export_replaces_an_existing_file_whole(tmp_path, capsys):
     (["--param", "q=1"], "unknown parameter 'q'"),
     (["--param", "r"], "--param needs NAME=VALUE"),
     (["--param", "r=u"], "must be a constant"),
+    (["--param", "r=100"], "--param r = 100 is outside [0.05, 1.5]"),
     (["--export", "/nonexistent/dir/t.npz"], "no such directory"),
 ])
 def test_bad_inspect_option_gives_one_line_and_status_2(capsys, argv, message):

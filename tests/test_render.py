@@ -174,6 +174,10 @@ def test_bad_scene_file_gives_one_line_and_status_2(tmp_path, capsys):
     bad.write_text('[[surface]]\nfile = "nowhere.toml"\n')
     assert main(["render", str(bad), "--quiet"]) == 2
     assert "no such surface file" in capsys.readouterr().err
+    bad.write_text('[[surface]]\nfile = "torus"\nparams = { r = 9.0 }\n')
+    assert main(["render", str(bad), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "surface[0].params.r" in err and "outside [min, max]" in err
     bad.write_text('[[light]]\nposition = [0, 0, 1]\n')
     assert main(["render", str(bad), "--quiet"]) == 2
     assert "at least one [[surface]]" in capsys.readouterr().err
