@@ -422,6 +422,14 @@ def _param_values(surface: Surface, params: dict[str, str], command: str) -> np.
     return values
 
 
+def _apply_params(scene, args) -> None:
+    """``--param NAME=VALUE`` overrides for the scene's first surface."""
+    if args.param:
+        first = scene.surfaces[0]
+        values = _param_values(first.surface, _param_texts(args), args.command)
+        first.params = dict(zip(first.surface.params, values.tolist(), strict=True))
+
+
 def cmd_enclose(args) -> int:
     params = _param_texts(args)
     if _looks_like_surface(args.formula):
@@ -552,10 +560,7 @@ def cmd_render(args) -> int:
                          (args.nodes_heatmap, "--nodes-heatmap"), (args.stats, "--stats")):
         if path:
             _check_writable(path, option)
-    if args.param:
-        first = scene.surfaces[0]
-        values = _param_values(first.surface, _param_texts(args), "render")
-        first.params = dict(zip(first.surface.params, values.tolist(), strict=True))
+    _apply_params(scene, args)
     width, height = args.size or (scene.render.width, scene.render.height)
     samples = args.samples or scene.render.samples
     scene.render = replace(scene.render, width=width, height=height, samples=samples)
@@ -607,10 +612,7 @@ def cmd_verify(args) -> int:
 
     tree_opts, trace_opts = tree_options(args), trace_options(args)
     scene = load_scene(args.scene)
-    if args.param:
-        first = scene.surfaces[0]
-        values = _param_values(first.surface, _param_texts(args), "verify")
-        first.params = dict(zip(first.surface.params, values.tolist(), strict=True))
+    _apply_params(scene, args)
     prep = prepare(scene, tree_opts, trace_opts)
     width, height = args.size
     result = verify(prep, width, height)

@@ -188,11 +188,20 @@ class App:
         self.level = self._clamp_level(self.level)
         self.controls.set_value("level", self.level, rng=(0, max(1, self.boxes.depth)))
         self.timings["rebuild"] = time.perf_counter() - start
+        self._redraw(surfaces=what == "surface")
+
+    def _redraw(self, surfaces: bool) -> None:
+        """After a new tree: views (a) anew (the surfaces too if they changed), then trace
+        and verify again."""
         self.clear_selection(draw=False)
-        if what == "surface":
+        if surfaces:
             self.panels.show_surfaces()
         self.panels.show_level()
         self.panels.show_parallelograms()
+        self._retrace()
+
+    def _retrace(self) -> None:
+        """Trace the current view again, and run the quick verify after it."""
         self._traced_view = None
         self._verify_due = True
         self.refresh(progressive=False)
@@ -251,9 +260,7 @@ class App:
             return self.report(err)
         self.controls.set_value("max_iterations", int(n))
         self.prep.trace_options = self.trace_options
-        self._traced_view = None
-        self._verify_due = True
-        self.refresh(progressive=False)
+        self._retrace()
         return None
 
     def set_param(self, name: str, value, surface: int = 0) -> None:
@@ -319,13 +326,7 @@ class App:
         gui_controls.param_sliders(self)
         set_view_camera(self.panels.view.camera, self.prep.camera)
         self.panels.view.reset_camera_clipping_range()
-        self.clear_selection(draw=False)
-        self.panels.show_surfaces()
-        self.panels.show_level()
-        self.panels.show_parallelograms()
-        self._traced_view = None
-        self._verify_due = True
-        self.refresh(progressive=False)
+        self._redraw(surfaces=True)
         return None
 
     def set_colour_by(self, what: str) -> None:

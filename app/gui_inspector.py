@@ -16,6 +16,8 @@ iterates ``s(u_k, v_k)`` from the parallelogram's start point to the hit.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pyvista as pv
 
@@ -41,6 +43,7 @@ def line_end_boxes(record: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
+@dataclass
 class PartConstruction:
     """Meshes and numbers of one part's enclosure (everything already translated).
 
@@ -55,15 +58,13 @@ class PartConstruction:
     summary : one line of text for the status panel
     """
 
-    def __init__(self, enclosure, patch, lines, line_boxes, corner_boxes, parallelepiped,
-                 summary):
-        self.enclosure = enclosure
-        self.patch = patch
-        self.lines = lines
-        self.line_boxes = line_boxes
-        self.corner_boxes = corner_boxes
-        self.parallelepiped = parallelepiped
-        self.summary = summary
+    enclosure: object
+    patch: object
+    lines: object
+    line_boxes: object
+    corner_boxes: object
+    parallelepiped: object
+    summary: str
 
 
 def part_construction(surface, domain, params=None, translate=(0.0, 0.0, 0.0),
@@ -115,6 +116,7 @@ def part_construction(surface, domain, params=None, translate=(0.0, 0.0, 0.0),
     return PartConstruction(e, patch, lines, line_boxes, corner_grid, pp, summary)
 
 
+@dataclass
 class RayGeometry:
     """Meshes and numbers of one ray's traversal (everything in world coordinates).
 
@@ -129,14 +131,13 @@ class RayGeometry:
     summary : one line of text
     """
 
-    def __init__(self, tested, entered, iterated, ray, iterates, hit, summary):
-        self.tested = tested
-        self.entered = entered
-        self.iterated = iterated
-        self.ray = ray
-        self.iterates = iterates
-        self.hit = hit
-        self.summary = summary
+    tested: object
+    entered: object
+    iterated: object
+    ray: object
+    iterates: object
+    hit: object
+    summary: str
 
 
 def _node_grid(trees_frames, ids_per_surface) -> pv.UnstructuredGrid:

@@ -22,8 +22,21 @@ from dataclasses import asdict, dataclass, fields
 ENCLOSURES = ("parallelepiped", "box")
 
 
+class _Options:
+    """What every options dataclass here offers."""
+
+    def as_dict(self) -> dict:
+        """The options as a plain dict (for statistics files)."""
+        return asdict(self)
+
+    @classmethod
+    def names(cls) -> list[str]:
+        """The option names, in order."""
+        return [f.name for f in fields(cls)]
+
+
 @dataclass(frozen=True)
-class TreeOptions:
+class TreeOptions(_Options):
     """How the surface is subdivided into parts (Sect. 4) and how parts are enclosed (Sect. 2).
 
     A part is halved while its corner boxes are not small against it: while
@@ -100,18 +113,9 @@ class TreeOptions:
             raise ValueError(f"enclosure must be one of {', '.join(ENCLOSURES)}, "
                              f"got {self.enclosure!r}")
 
-    def as_dict(self) -> dict:
-        """The options as a plain dict (for statistics files)."""
-        return asdict(self)
-
-    @classmethod
-    def names(cls) -> list[str]:
-        """The option names, in order."""
-        return [f.name for f in fields(cls)]
-
 
 @dataclass(frozen=True)
-class TraceOptions:
+class TraceOptions(_Options):
     """How a ray meets the surface in a leaf (Sect. 4): Newton's iteration and its retries.
 
     Attributes
@@ -146,16 +150,9 @@ class TraceOptions:
         if not 0 <= self.slab_pad < 1e-3:
             raise ValueError(f"slab_pad must be in [0, 1e-3), got {self.slab_pad!r}")
 
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def names(cls) -> list[str]:
-        return [f.name for f in fields(cls)]
-
 
 @dataclass(frozen=True)
-class ReferenceOptions:
+class ReferenceOptions(_Options):
     """The numerical settings of the certified reference intersection (:mod:`core.reference`).
 
     Attributes
@@ -201,7 +198,3 @@ class ReferenceOptions:
             raise ValueError(f"krawczyk_steps must be >= 0, got {self.krawczyk_steps!r}")
         if not 0.0 < self.contraction <= 1.0:
             raise ValueError(f"contraction must be in (0, 1], got {self.contraction!r}")
-
-    def as_dict(self) -> dict:
-        """The options as a plain dict (for statistics files)."""
-        return asdict(self)

@@ -91,22 +91,16 @@ def _flags(rec, undefined):
     return float(flags)
 
 
-@numba.njit(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)
-def part_record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
-    """Fill ``rec`` (length :data:`RECORD`) with the data of the part [u_lo,u_hi]×[v_lo,v_hi].
-
-    Parameters
-    ----------
-    point, interval : compiled kernels of a surface (:mod:`core.codegen`)
-    p : parameter values
-    rec : output row
-    """
+@numba.njit(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW, types.boolean),
+            **_JIT)
+def _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, wreath):
     u0 = 0.5 * u_lo + 0.5 * u_hi
     v0 = 0.5 * v_lo + 0.5 * v_hi
     r0 = interval(u0, u0, v0, v0, p)
-    ru = interval(u_lo, u_hi, v0, v0, p)
-    rv = interval(u0, u0, v_lo, v_hi, p)
     rf = interval(u_lo, u_hi, v_lo, v_hi, p)
+    # the lines of the wreath, or the whole part's derivatives in their place
+    ru = interval(u_lo, u_hi, v0, v0, p) if wreath else rf
+    rv = interval(u0, u0, v_lo, v_hi, p) if wreath else rf
     for j in range(3):                # interval results hold x, x_u, x_v, y, ... as bound pairs
         b = 6 * j
         rec[S0 + 2 * j], rec[S0 + 2 * j + 1] = r0[b], r0[b + 1]
@@ -126,32 +120,26 @@ def part_record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
 
 
 @numba.njit(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)
+def part_record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
+    """Fill ``rec`` (length :data:`RECORD`) with the data of the part [u_lo,u_hi]×[v_lo,v_hi].
+
+    Parameters
+    ----------
+    point, interval : compiled kernels of a surface (:mod:`core.codegen`)
+    p : parameter values
+    rec : output row
+    """
+    _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, True)
+
+
+@numba.njit(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)
 def part_record_plain(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
     """:func:`part_record` without the wreath: two interval-kernel calls instead of four.
 
     The u- and v-line derivative intervals are those of the whole part (valid, looser); for
     the tracer's per-ray retries, where speed matters more than the last tightness.
     """
-    u0 = 0.5 * u_lo + 0.5 * u_hi
-    v0 = 0.5 * v_lo + 0.5 * v_hi
-    r0 = interval(u0, u0, v0, v0, p)
-    rf = interval(u_lo, u_hi, v_lo, v_hi, p)
-    for j in range(3):
-        b = 6 * j
-        rec[S0 + 2 * j], rec[S0 + 2 * j + 1] = r0[b], r0[b + 1]
-        rec[BOX + 2 * j], rec[BOX + 2 * j + 1] = rf[b], rf[b + 1]
-        rec[SU + 2 * j], rec[SU + 2 * j + 1] = rf[b + 2], rf[b + 3]
-        rec[SV + 2 * j], rec[SV + 2 * j + 1] = rf[b + 4], rf[b + 5]
-        rec[SU_LINE + 2 * j], rec[SU_LINE + 2 * j + 1] = rf[b + 2], rf[b + 3]
-        rec[SV_LINE + 2 * j], rec[SV_LINE + 2 * j + 1] = rf[b + 4], rf[b + 5]
-    rec[DU], rec[DU + 1] = isub(u_lo, u_hi, u0, u0)
-    rec[DV], rec[DV + 1] = isub(v_lo, v_hi, v0, v0)
-    q = point(u0, v0, p)
-    for j in range(3):
-        rec[P0 + j] = q[3 * j]
-        rec[TU + j] = q[3 * j + 1]
-        rec[TV + j] = q[3 * j + 2]
-    rec[FLAGS] = _flags(rec, rf[18] != 0.0 or r0[18] != 0.0)
+    _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, False)
 
 
 @numba.njit(types.UniTuple(_F8, 2)(_F8, _F8, _F8, _ROW, types.int64), inline="always", **_JIT)

@@ -365,31 +365,9 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
         counts[NODES] += 1
         # the ray against this sub-part's parallelepiped, then against its extents in the
         # ray's own frame (tighter for grazing rays)
-        enc.directions(rec, True, m)
-        enc.slabs(rec, m, True, b)
-        t0 = -math.inf
-        t1 = math.inf
-        for k in range(3):
-            lo, hi = b[k, 0], b[k, 1]
-            mo = m[k, 0] * o0 + m[k, 1] * o1 + m[k, 2] * o2
-            md = m[k, 0] * d0 + m[k, 1] * d1 + m[k, 2] * d2
-            e = pad * (abs(mo) + abs(lo) + abs(hi)) + 1e-300
-            lo -= e
-            hi += e
-            if not lo <= hi:
-                t0, t1 = math.inf, -math.inf
-                break
-            if md == 0.0:
-                if mo < lo or mo > hi:
-                    t0, t1 = math.inf, -math.inf
-                    break
-                continue
-            x = (lo - mo) / md
-            y = (hi - mo) / md
-            if x > y:
-                x, y = y, x
-            t0 = max(t0, x)
-            t1 = min(t1, y)
+        enc.directions(rec, True, m[0])
+        enc.slabs(rec, m[0], True, b[0])
+        t0, t1 = _enter(m, b, 0, o0, o1, o2, d0, d1, d2, pad)
         if t0 > t1 or t0 > best_t or t1 < tmin:
             continue
         if not _may_meet(rec, o0, o1, o2, d0, d1, d2, tmin, best_t):
@@ -563,8 +541,8 @@ def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx
         tstack = np.empty(STACK)
         sub = np.empty((RETRY_STACK, 5))
         rec = np.empty(enc.RECORD)
-        m = np.empty((3, 3))
-        b = np.empty((3, 2))
+        m = np.empty((1, 3, 3))       # one sub-part's slabs, in the tree's layout
+        b = np.empty((1, 3, 2))
         trial = np.empty(HIT_FIELDS)
         best = np.empty(HIT_FIELDS)
         cnt = np.zeros(COUNT_FIELDS, np.int64)

@@ -140,17 +140,20 @@ class _Counter:
         self.trace_seconds = 0.0
 
 
-def _nearest(prep: Prepared, o, d, tmin, tmax, pixel, per_pixel, counter, kind):
-    """Nearest hit over all surfaces: (t, uv, n, surface index, Newton iterations per ray);
-    the counters are added per pixel and in total."""
+def nearest(prep: Prepared, o, d, tmin=0.0, tmax=np.inf):
+    """The nearest hit of rays ``o + t d`` over all surfaces of a prepared scene.
+
+    Returns ``(t, uv, normal, surface, counts)``: t (inf for a miss), (u, v), the
+    unnormalised normal s_u × s_v, the surface's index (-1 for a miss), and the per-ray
+    counters of :func:`core.intersect.trace` summed over the surfaces. Each surface is traced
+    only up to the nearest hit found so far.
+    """
     n = len(d)
-    iterations = np.zeros(n, np.int64)
     t = np.full(n, np.inf)
     uv = np.full((n, 2), np.nan)
     nrm = np.full((n, 3), np.nan)
     idx = np.full(n, -1, np.int64)
-    counter.kinds[kind] += n
-    start = time.perf_counter()
+    total = np.zeros((n, COUNT_FIELDS), np.int64)
     for k, (placed, tree, kern) in enumerate(zip(prep.scene.surfaces, prep.trees,
                                                 prep.kernels, strict=True)):
         hits, counts = trace(tree, kern, o - np.asarray(placed.translate), d, tmin,
@@ -160,11 +163,20 @@ def _nearest(prep: Prepared, o, d, tmin, tmax, pixel, per_pixel, counter, kind):
         uv[better] = hits[better, 1:3]
         nrm[better] = hits[better, 3:6]
         idx[better] = k
-        np.add.at(per_pixel, pixel, counts)
-        counter.totals += counts.sum(axis=0)
-        iterations += counts[:, ITERATIONS]
+        total += counts
+    return t, uv, nrm, idx, total
+
+
+def _nearest(prep: Prepared, o, d, tmin, tmax, pixel, per_pixel, counter, kind):
+    """:func:`nearest`, with the counters added per pixel and in total; returns (t, uv, n,
+    surface index, Newton iterations per ray)."""
+    counter.kinds[kind] += len(d)
+    start = time.perf_counter()
+    t, uv, nrm, idx, counts = nearest(prep, o, d, tmin, tmax)
+    np.add.at(per_pixel, pixel, counts)
+    counter.totals += counts.sum(axis=0)
     counter.trace_seconds += time.perf_counter() - start
-    return t, uv, nrm, idx, iterations
+    return t, uv, nrm, idx, counts[:, ITERATIONS]
 
 
 def _occluded(prep: Prepared, o, d, tmax, pixel, per_pixel, counter):

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.camera import primary_rays
-from core.intersect import trace
 from core.reference import HIT, MISS, UNDECIDED, ReferenceOptions, reference_trace
+from core.render import nearest
 
 #: A depth counts as right within this share of the scene's size (beyond the certified
 #: enclosure of the reference).
@@ -84,21 +84,9 @@ def reference_hits(prep, origin, dirs, options: ReferenceOptions | None = None,
 
 def fast_hits(prep, origin, dirs) -> Fast:
     """The tracer's nearest hits of rays ``origin + t dirs`` in a prepared scene."""
-    n = len(dirs)
-    t = np.full(n, np.inf)
-    normal = np.full((n, 3), np.nan)
-    which = np.full(n, -1)
-    counts = np.zeros((n, 4), np.int64)
     start = time.perf_counter()
-    for k, (placed, tree, kern) in enumerate(zip(prep.scene.surfaces, prep.trees,
-                                                prep.kernels, strict=True)):
-        o = np.asarray(origin) - np.asarray(placed.translate)
-        hits, c = trace(tree, kern, o[None], dirs, 0.0, np.inf, prep.trace_options)
-        better = hits[:, 0] < t
-        t[better] = hits[better, 0]
-        normal[better] = hits[better, 3:6]
-        which[better] = k
-        counts += c
+    o = np.broadcast_to(np.asarray(origin, dtype=np.float64), dirs.shape)
+    t, _, normal, which, counts = nearest(prep, o, dirs)
     return Fast(t, normal, which, counts, time.perf_counter() - start)
 
 
