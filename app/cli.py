@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from app.files import atomic_output
-from core.config import ENCLOSURES, TraceOptions, TreeOptions
-from core.expr import FormulaError, Graph, printable
-from core.scene import SceneError, Surface, load_surface, resolve, sample_names
+from .. import __version__
+from ..core.config import ENCLOSURES, TraceOptions, TreeOptions
+from ..core.expr import FormulaError, Graph, printable
+from ..core.scene import SceneError, Surface, load_surface, resolve, sample_names
+from .files import atomic_output
 
 #: Joins the two values of ``--u LO HI`` into one argparse token (see :func:`_join_pairs`).
 _SEP = "\x1f"
@@ -61,6 +62,7 @@ def _bound_pair(text: str) -> tuple[str, str]:
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="paratrace", description="Ray tracing general parametric surfaces "
                 "with interval arithmetic (Barth, Lieger and Schindler 1994).")
+    p.add_argument("--version", action="version", version=f"paratrace {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     e = sub.add_parser(
         "enclose", help="interval enclosure of a formula and its two derivatives over a box",
@@ -178,11 +180,11 @@ def cmd_tradeoff(args) -> int:
     import csv
     import io
 
-    from app import plots, tessellation
-    from app.files import atomic_output
-    from core.camera import primary_rays
-    from core.scene import load_scene
-    from core.tradeoff import pareto, run_sweep
+    from ..core.camera import primary_rays
+    from ..core.scene import load_scene
+    from ..core.tradeoff import pareto, run_sweep
+    from . import plots, tessellation
+    from .files import atomic_output
 
     scene = load_scene(args.scene)
     for path, option in ((args.output, "-o"), (args.csv, "--csv")):
@@ -199,7 +201,7 @@ def cmd_tradeoff(args) -> int:
     rows, ref = run_sweep(scene, width, height, progress=progress, time_size=args.time_size)
     bar.close()
     if args.meshes and tessellation.available():
-        from core.render import prepare
+        from ..core.render import prepare
         base = prepare(scene)
         origin, dirs = primary_rays(base.camera, width, height)
         _, big = primary_rays(base.camera, *args.time_size)
@@ -236,7 +238,7 @@ def cmd_gui(args) -> int:
         if not os.environ.get("DISPLAY"):
             # without a display VTK tries X, warns, then falls back to Mesa's EGL: go there
             os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    from app.gui import run
+    from .gui import run
 
     return run(args.scene, screenshot=args.screenshot, level=args.level, size=args.size,
                **tree_options(args).as_dict(), **trace_options(args).as_dict())
@@ -476,7 +478,7 @@ def _json_number(x: float):
 
 
 def cmd_inspect(args) -> int:
-    from core.tree import build_tree
+    from ..core.tree import build_tree
 
     options = tree_options(args)
     surface = load_surface(args.scene)
@@ -546,9 +548,9 @@ def cmd_inspect(args) -> int:
 def cmd_render(args) -> int:
     from dataclasses import replace
 
-    from app import images
-    from core.render import prepare, render
-    from core.scene import load_scene
+    from ..core.render import prepare, render
+    from ..core.scene import load_scene
+    from . import images
 
     tree_opts, trace_opts = tree_options(args), trace_options(args)
     scene = load_scene(args.scene)
@@ -606,9 +608,9 @@ def cmd_render(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    from core.render import prepare
-    from core.scene import load_scene
-    from core.verify import verify
+    from ..core.render import prepare
+    from ..core.scene import load_scene
+    from ..core.verify import verify
 
     tree_opts, trace_opts = tree_options(args), trace_options(args)
     scene = load_scene(args.scene)

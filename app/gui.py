@@ -30,15 +30,15 @@ from dataclasses import replace
 import numpy as np
 import pyvista as pv
 
-from app import gui_controls, gui_panels
-from app.gui_controls import Controls
-from app.gui_events import WindowEvents
-from app.gui_views import LevelBoxes, camera_from_view, headlight_position, set_view_camera
-from core.config import TraceOptions, TreeOptions
-from core.expr import FormulaError
-from core.render import prepare, render
-from core.scene import Light, SceneError, load_scene
-from core.verify import verify
+from ..core.config import TraceOptions, TreeOptions
+from ..core.expr import FormulaError
+from ..core.render import prepare, render
+from ..core.scene import Light, SceneError, load_scene
+from ..core.verify import verify
+from . import gui_controls, gui_panels
+from .gui_controls import Controls
+from .gui_events import WindowEvents
+from .gui_views import LevelBoxes, camera_from_view, headlight_position, set_view_camera
 
 #: The window's default size in pixels.
 WINDOW_SIZE = (1500, 600)
@@ -273,7 +273,7 @@ class App:
                 known = ", ".join(placed.surface.params) or "none"
                 raise SceneError(f"unknown parameter '{name}' (the surface has {known})")
             if isinstance(value, str):
-                from core.scene import constant
+                from ..core.scene import constant
                 value = constant(value, f"params.{name}")
             value = float(value)
             if not (spec.min <= value <= spec.max) or not math.isfinite(value):
@@ -515,7 +515,7 @@ class App:
 
     def screenshot(self, path) -> None:
         """Draw once and save the window as a PNG (atomically)."""
-        from app.files import atomic_path
+        from .files import atomic_path
 
         path = _check_target(path)
         self.draw()

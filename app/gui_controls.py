@@ -265,7 +265,7 @@ def checkbox_row(n: int, y: float = 0.38, left: float = 0.012, right: float = 0.
 def surface_choices(app) -> list[str]:
     """What the surface slider offers: the sample surfaces (and the scene shown, if it is
     none of them)."""
-    from core.scene import sample_names
+    from ..core.scene import sample_names
 
     names = sample_names()
     return names if app.scene_name in names else [app.scene_name] + names
@@ -307,7 +307,7 @@ def param_sliders(app) -> None:
 
 def layout(app) -> None:
     """Every control of the strip, wired to the app's ``set_*`` methods."""
-    from app import gui
+    from . import gui
 
     c = app.controls
     app.slider_slots = slots(app)

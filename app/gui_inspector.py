@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import pyvista as pv
 
-from app.gui_views import axis_boxes, finite_frames, hexahedra, part_patch
-from core import enclosure as enc
+from ..core import enclosure as enc
+from .gui_views import axis_boxes, finite_frames, hexahedra, part_patch
 
 
 def _scaled(d: float, rec: np.ndarray, at: int) -> np.ndarray:
@@ -74,7 +74,7 @@ def part_construction(surface, domain, params=None, translate=(0.0, 0.0, 0.0),
 
     Examples
     --------
-    >>> from core.scene import load_surface
+    >>> from paratrace.core.scene import load_surface
     >>> c = part_construction(load_surface("sphere"), [0.5, 1.0, 1.0, 1.5])
     >>> c.corner_boxes.n_cells, c.line_boxes.n_cells
     (4, 4)

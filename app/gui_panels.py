@@ -14,8 +14,8 @@ import numpy as np
 import pyvista as pv
 from vtkmodules.vtkRenderingCore import vtkCellPicker
 
-from app.gui_inspector import part_construction, ray_geometry
-from app.gui_views import (
+from .gui_inspector import part_construction, ray_geometry
+from .gui_views import (
     fit_image_camera,
     image_quad,
     image_texture,
@@ -23,7 +23,7 @@ from app.gui_views import (
     scale_top,
     surface_preview,
 )
-from app.images import HEATMAP_CMAP, heatmap_rgb, srgb_encode
+from .images import HEATMAP_CMAP, heatmap_rgb, srgb_encode
 
 #: Backgrounds: view (a) a soft gradient, the image panels and the strip plain.
 VIEW_TOP, VIEW_BOTTOM = (0.97, 0.97, 0.99), (0.80, 0.83, 0.88)
@@ -301,8 +301,8 @@ class Panels:
     def show_ray(self, i: int, j: int) -> None:
         """The ray of pixel (i, j) of the shown image: the nodes it was tested against and
         entered, the leaves iterated, the Newton iterates; a marker on the pixel."""
-        from core.camera import primary_rays
-        from core.intersect import trace_path
+        from ..core.camera import primary_rays
+        from ..core.intersect import trace_path
 
         self.clear_inspector()
         app = self.app

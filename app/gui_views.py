@@ -21,7 +21,7 @@ import math
 import numpy as np
 import pyvista as pv
 
-from core.scene import Camera
+from ..core.scene import Camera
 
 #: The corners of the unit cube in VTK's hexahedron order: point k is
 #: ``origin + a e1 + b e2 + c e3`` with ``(a, b, c) = HEX_CORNERS[k]``.

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-from app.files import atomic_output, atomic_path
+from .files import atomic_output, atomic_path
 
 #: Colour of pixels without a hit in heatmaps: a neutral grey, far from every viridis colour.
 NO_HIT_GREY = (0.5, 0.5, 0.5)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from app.files import atomic_path
+from .files import atomic_path
 
 
 def write_tradeoff_plot(path, rows, front, title: str) -> None:

@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from core.tradeoff import Row
-from core.verify import Fast, judge
+from ..core.tradeoff import Row
+from ..core.verify import Fast, judge
 
 
 def available() -> bool:

@@ -22,11 +22,12 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT))   # for the helpers in tests/
 
-from core.config import TreeOptions  # noqa: E402
-from core.scene import load_surface, sample_names  # noqa: E402
-from core.tree import build_tree  # noqa: E402
+from paratrace.core.config import TreeOptions  # noqa: E402
+from paratrace.core.scene import load_surface, sample_names  # noqa: E402
+from paratrace.core.tree import build_tree  # noqa: E402
+
 from tests.test_enclosure import (  # noqa: E402
     CHECKS,
     CONFIGS,

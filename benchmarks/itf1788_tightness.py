@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))             # run as a script from anywhere
+sys.path.insert(0, str(ROOT))   # for the helpers in tests/
 
 from tests.test_interval_itf1788 import (  # noqa: E402
     DATA,

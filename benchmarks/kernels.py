@@ -28,18 +28,16 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from paratrace.core import interval as iv
+from paratrace.core.codegen import INTERVAL_FN, POINT_FN
+from paratrace.core.scene import load_surface
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from core import interval as iv  # noqa: E402
-from core.codegen import INTERVAL_FN, POINT_FN  # noqa: E402
-from core.scene import load_surface  # noqa: E402
 
 _CHILD = """
 import json, time
 t0 = time.perf_counter()
-from core.scene import load_surface
+from paratrace.core.scene import load_surface
 s = load_surface({name!r})
 t1 = time.perf_counter()
 k = s.kernels()

@@ -26,14 +26,11 @@ from pathlib import Path
 
 import numba
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # run as a script from anywhere
-
-from core.camera import primary_rays  # noqa: E402
-from core.config import TraceOptions, TreeOptions  # noqa: E402
-from core.intersect import FAILURES, ITERATIONS, NODES, RETRIES, trace  # noqa: E402
-from core.render import prepare  # noqa: E402
-from core.scene import load_scene  # noqa: E402
+from paratrace.core.camera import primary_rays
+from paratrace.core.config import TraceOptions, TreeOptions
+from paratrace.core.intersect import FAILURES, ITERATIONS, NODES, RETRIES, trace
+from paratrace.core.render import prepare
+from paratrace.core.scene import load_scene
 
 
 def best_of(repeat, f, *args, **kw):

@@ -15,13 +15,10 @@ import argparse
 import sys
 import time
 from dataclasses import replace
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # run as a script from anywhere
-
-from core.config import TreeOptions  # noqa: E402
-from core.scene import load_surface  # noqa: E402
-from core.tree import build_tree  # noqa: E402
+from paratrace.core.config import TreeOptions
+from paratrace.core.scene import load_surface
+from paratrace.core.tree import build_tree
 
 
 def best_build(surface, options, repeat):

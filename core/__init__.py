@@ -1,13 +1,12 @@
 """paratrace core: pure computation (numpy and numba only).
 
-Modules follow Barth, Lieger and Schindler 1994: formulas (:mod:`core.expr`), interval
-arithmetic (:mod:`core.interval`, :mod:`core.rounding`), automatic differentiation
-(:mod:`core.autodiff`), kernels (:mod:`core.codegen`), surface files (:mod:`core.scene`).
+Modules follow Barth, Lieger and Schindler 1994: formulas (:mod:`paratrace.core.expr`), interval
+arithmetic (:mod:`paratrace.core.interval`, :mod:`paratrace.core.rounding`), automatic
+differentiation (:mod:`paratrace.core.autodiff`), kernels (:mod:`paratrace.core.codegen`),
+surface files (:mod:`paratrace.core.scene`).
 """
 
-import numba as _numba
+from .cache import install_locator as _install_locator
 
-from core.cache import numba_cache_dir as _numba_cache_dir
-
-# before any kernel of core/ is compiled: see core/cache.py
-_numba.config.CACHE_DIR = str(_numba_cache_dir())
+# before any kernel of core/ is compiled: see core/cache.py (numba.config is left alone)
+_install_locator()

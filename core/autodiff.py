@@ -19,7 +19,7 @@ inclusion of Eq. (2.7) needs for Lipschitz functions.
 
 Examples
 --------
->>> from core.expr import Graph
+>>> from paratrace.core.expr import Graph
 >>> g = Graph()
 >>> f = g.parse("u*v + sin(u)")
 >>> (du, dv), = tangents(g, [f])
@@ -29,7 +29,7 @@ Examples
 
 from __future__ import annotations
 
-from core.expr import FoldError, Graph, Node
+from .expr import FoldError, Graph, Node
 
 
 def tangents(g: Graph, outputs: list[int]) -> list[tuple[int | None, int | None]]:

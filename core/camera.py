@@ -9,7 +9,7 @@ for every pixel, so an outside tool can rebuild every ray.
 
 Examples
 --------
->>> from core.scene import Camera
+>>> from paratrace.core.scene import Camera
 >>> o, d = primary_rays(Camera((0, -5, 0), (0, 0, 0), (0, 0, 1), 40), 3, 3)
 >>> d.shape, [round(float(x), 12) for x in d[1, 1, 0]]
 ((3, 3, 1, 3), [0.0, 1.0, 0.0])
@@ -68,7 +68,7 @@ def primary_rays(camera, width: int, height: int, samples: int = 1):
 
 def framing_camera(lo, hi, fov: float = 40.0, view=(1.0, -2.0, 1.2)):
     """A camera that sees the box ``[lo, hi]`` whole, from direction ``view``, z up."""
-    from core.scene import Camera
+    from .scene import Camera
 
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     centre = 0.5 * (lo + hi)

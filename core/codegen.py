@@ -42,14 +42,23 @@ import numba
 import numpy as np
 from numba import types
 
-from core import ops
-from core.autodiff import tangents
-from core.cache import cache_dir
-from core.expr import Graph
+from . import ops
+from .autodiff import tangents
+from .cache import cache_dir
+from .expr import Graph
 
-# The kernels are passed as first-class functions (POINT_FN, INTERVAL_FN) on purpose.
-warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
-                        category=numba.NumbaExperimentalFeatureWarning)
+
+def njit_first_class(sig, **options):
+    """``numba.njit(sig, **options)`` for a function that takes the kernels as first-class
+    functions (``POINT_FN``, ``INTERVAL_FN``), as paratrace does on purpose: numba's
+    "first-class function type is experimental" warning is silenced while this one function
+    compiles, and nowhere else (no global warning filter)."""
+    def decorate(fn):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", numba.NumbaExperimentalFeatureWarning)
+            return numba.njit(sig, **options)(fn)
+    return decorate
+
 
 #: Signature of the point kernel (value and both tangents of x, y, z).
 POINT_SIG = types.UniTuple(types.float64, 9)(types.float64, types.float64, types.float64[::1])
@@ -142,7 +151,7 @@ def _params(params) -> np.ndarray:
     return p if p.size else np.zeros(1)
 
 
-@numba.njit(types.void(POINT_FN, types.float64[::1], types.float64[::1], types.float64[::1],
+@njit_first_class(types.void(POINT_FN, types.float64[::1], types.float64[::1], types.float64[::1],
                        types.float64[:, ::1]), cache=True, error_model="numpy")
 def _evaluate_points(point, u, v, p, out):
     for k in range(u.size):
@@ -246,10 +255,10 @@ def generate_source(g: Graph, outputs: list[int | None], title: str = "") -> str
         "",
         "from numba import njit",
         "",
-        "from core.codegen import INTERVAL_SIG, POINT_SIG",
+        f"from {__package__}.codegen import INTERVAL_SIG, POINT_SIG",
     ]
     if used:
-        head.append(f"from core.interval import {', '.join(used)}")
+        head.append(f"from {__package__}.interval import {', '.join(used)}")
     body = _point_source(g, outputs) + [""] + _interval_source(g, outputs)
     return "\n".join(head + ["", ""] + body) + "\n"
 
@@ -261,7 +270,7 @@ def compile_kernels(g: Graph, outputs: list[int | None], title: str = "") -> Ker
 
     Examples
     --------
-    >>> from core.expr import Graph
+    >>> from paratrace.core.expr import Graph
     >>> g = Graph()
     >>> xyz = [g.parse(f) for f in ("u", "v", "u*v")]
     >>> k = compile_kernels(g, surface_outputs(g, xyz))

@@ -6,7 +6,7 @@ GUI and the Python API all take a :class:`TreeOptions` and never their own defau
 
 Examples
 --------
->>> from core.config import TreeOptions
+>>> from paratrace.core.config import TreeOptions
 >>> TreeOptions().tolerance
 0.1
 >>> TreeOptions(tolerance=0.02, enclosure="box").enclosure

@@ -44,8 +44,8 @@ import numba
 import numpy as np
 from numba import types
 
-from core.codegen import INTERVAL_FN, POINT_FN
-from core.interval import iadd, ihull, iintersect, imul, isub
+from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .interval import iadd, ihull, iintersect, imul, isub
 
 # -- the part record ---------------------------------------------------------------------
 #: Offsets into a record. Each interval vector is 6 numbers: x_lo, x_hi, y_lo, y_hi, z_lo, z_hi.
@@ -91,7 +91,7 @@ def _flags(rec, undefined):
     return float(flags)
 
 
-@numba.njit(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW, types.boolean),
+@njit_first_class(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW, types.boolean),
             **_JIT)
 def _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, wreath):
     u0 = 0.5 * u_lo + 0.5 * u_hi
@@ -119,7 +119,7 @@ def _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, wreath):
     rec[FLAGS] = _flags(rec, rf[18] != 0.0 or r0[18] != 0.0)
 
 
-@numba.njit(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)
+@njit_first_class(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)
 def part_record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
     """Fill ``rec`` (length :data:`RECORD`) with the data of the part [u_lo,u_hi]×[v_lo,v_hi].
 
@@ -132,7 +132,7 @@ def part_record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
     _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, True)
 
 
-@numba.njit(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)
+@njit_first_class(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)
 def part_record_plain(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
     """:func:`part_record` without the wreath: two interval-kernel calls instead of four.
 
@@ -436,7 +436,7 @@ def enclose_part(kernels, u, v, params=(), enclosure: str = "parallelepiped") ->
 
     Examples
     --------
-    >>> from core.scene import load_surface
+    >>> from paratrace.core.scene import load_surface
     >>> s = load_surface("sphere")
     >>> e = enclose_part(s.kernels(), (0.5, 0.6), (1.0, 1.1), s.param_values)
     >>> e.volume < e.box_volume

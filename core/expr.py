@@ -243,7 +243,7 @@ class Graph:
 
     def _fold(self, name: str, args: tuple[int, ...], attr: int) -> int:
         """Fold an operation on constants: nearest double and interval enclosure."""
-        from core import ops  # the one implementation of each operation
+        from . import ops  # the one implementation of each operation
 
         consts = [self.nodes[a] for a in args]
         value = ops.point_value(name, [c.value for c in consts], attr)

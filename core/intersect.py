@@ -31,9 +31,9 @@ import numba
 import numpy as np
 from numba import prange, types
 
-from core import enclosure as enc
-from core.codegen import INTERVAL_FN, POINT_FN
-from core.interval import iadd, idiv, imul, isub
+from . import enclosure as enc
+from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .interval import iadd, idiv, imul, isub
 
 #: Rays per parallel work item (its stacks are allocated once).
 CHUNK = 64
@@ -530,7 +530,7 @@ _TRACE_SIG = types.void(
     types.float64[:, ::1], types.int64[:, ::1])
 
 
-@numba.njit(_TRACE_SIG, parallel=True, **_JIT)
+@njit_first_class(_TRACE_SIG, parallel=True, **_JIT)
 def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
            origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
            hits, counts):
@@ -580,14 +580,14 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
 
     Examples
     --------
-    >>> from core.scene import load_surface
-    >>> from core.tree import build_tree
+    >>> from paratrace.core.scene import load_surface
+    >>> from paratrace.core.tree import build_tree
     >>> s = load_surface("sphere")
     >>> hits, counts = trace(build_tree(s), s.kernels(), [[0, -5, 0]], [[0, 1, 0]])
     >>> round(float(hits[0, 0]), 12)
     4.0
     """
-    from core.config import TraceOptions
+    from .config import TraceOptions
 
     options = options or TraceOptions()
     o = np.atleast_2d(np.asarray(origins, dtype=np.float64))
@@ -621,14 +621,14 @@ def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, option
 
     Examples
     --------
-    >>> from core.scene import load_surface
-    >>> from core.tree import build_tree
+    >>> from paratrace.core.scene import load_surface
+    >>> from paratrace.core.tree import build_tree
     >>> s = load_surface("sphere")
     >>> r = trace_path(build_tree(s), s.kernels(), (0, -5, 0.1), (0, 1, 0))
     >>> round(r["hit"][0], 6), len(r["leaves"][0]["path"]) > 1
     (4.005013, True)
     """
-    from core.config import TraceOptions
+    from .config import TraceOptions
 
     options = options or TraceOptions()
     o = np.asarray(origin, dtype=np.float64)

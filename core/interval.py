@@ -19,7 +19,7 @@ be called from generated kernels and from plain Python alike.
 
 Examples
 --------
->>> from core.interval import iadd, imul, idiv
+>>> from paratrace.core.interval import iadd, imul, idiv
 >>> iadd(1.0, 2.0, 3.0, 4.0)
 (4.0, 6.0)
 >>> imul(0.0, 0.0, -float("inf"), float("inf"))

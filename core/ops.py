@@ -110,7 +110,7 @@ def point_value(op: str, args: list[float], attr: int = 0) -> float:
 
 def interval_value(op: str, args: list[tuple[float, float]], attr: int = 0):
     """Interval value ``(lo, hi)`` of ``op`` through :mod:`core.interval`."""
-    from core import interval
+    from . import interval
 
     fn = getattr(interval, INTERVAL[op])
     flat = [b for a in args for b in a]

@@ -78,7 +78,7 @@ formulas that divide by zero on a box that the bisection never splits at the pol
 
 Examples
 --------
->>> from core.scene import load_surface
+>>> from paratrace.core.scene import load_surface
 >>> h = reference_intersect(load_surface("sphere"), (0.1, 0.2, 5.0), (0.0, 0.0, -1.0))
 >>> h.status == HIT, abs(h.t - (5.0 - (1 - 0.05) ** 0.5)) < 1e-12, h.t_hi - h.t_lo < 1e-12
 (True, True, True)
@@ -94,9 +94,9 @@ import numba
 import numpy as np
 from numba import types
 
-from core.codegen import INTERVAL_FN, POINT_FN
-from core.config import ReferenceOptions
-from core.interval import iadd, idiv, imul, isub
+from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .config import ReferenceOptions
+from .interval import iadd, idiv, imul, isub
 
 __all__ = [
     "MISS", "HIT", "UNDECIDED", "STATUS_NAMES", "REASON_BUDGET", "REASON_WIDTH",
@@ -678,7 +678,7 @@ _TRACE_SIG = types.void(POINT_FN, INTERVAL_FN, _A1, _A1, _A2, _A2, _A1, _A1, typ
                         types.int64, _A2)
 
 
-@numba.njit(_TRACE_SIG, parallel=True, **_JIT)
+@njit_first_class(_TRACE_SIG, parallel=True, **_JIT)
 def _trace(point, interval, p, dom, origins, dirs, tmin, tmax, max_boxes, min_width,
            heap_size, inflate, steps, contraction, chunks, out):
     """Every ray, in parallel: ``chunks`` strided groups of rays, one heap per group (so
@@ -802,7 +802,7 @@ def reference_trace(kernels, params, domain, origins, dirs, tmin=0.0, tmax=math.
 
     Examples
     --------
-    >>> from core.scene import load_surface
+    >>> from paratrace.core.scene import load_surface
     >>> s = load_surface("torus")
     >>> o = [[0.0, 0.0, 3.0], [0.0, -3.0, 0.2]]          # down the hole; at the tube
     >>> r = reference_trace(s, None, None, o, [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -865,7 +865,7 @@ def reference_intersect(surface_or_kernels, o, d, tmin=0.0, tmax=math.inf, param
 
     Examples
     --------
-    >>> from core.scene import Surface
+    >>> from paratrace.core.scene import Surface
     >>> plane = Surface.from_formulas("u", "v", "0", u=(-1, 1), v=(-1, 1))
     >>> h = reference_intersect(plane, (0.5, 0.25, 2.0), (0.0, 0.0, -1.0))
     >>> h.name, h.t, h.u, h.v

@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core.camera import framing_camera, primary_rays
-from core.config import TraceOptions, TreeOptions
-from core.intersect import COUNT_FIELDS, FAILURES, ITERATIONS, NODES, RETRIES, trace
-from core.scene import Light, Scene
-from core.tree import Tree, build_tree
+from .camera import framing_camera, primary_rays
+from .config import TraceOptions, TreeOptions
+from .intersect import COUNT_FIELDS, FAILURES, ITERATIONS, NODES, RETRIES, trace
+from .scene import Light, Scene
+from .tree import Tree, build_tree
 
 #: Blinn–Phong constants: ambient share, specular weight and exponent.
 AMBIENT = 0.12
@@ -124,7 +124,7 @@ def _bounds(tree: Tree):
 
 
 def _headlight(camera, size: float) -> Light:
-    from core.camera import frame
+    from .camera import frame
 
     f, r, w = frame(camera)
     pos = np.asarray(camera.position) + 0.3 * size * (r + w)

@@ -49,7 +49,7 @@ raises), never with ``fastmath`` (it would break the error-free transformations)
 
 Examples
 --------
->>> from core.rounding import add_down, add_up
+>>> from paratrace.core.rounding import add_down, add_up
 >>> add_down(0.1, 0.2) < add_up(0.1, 0.2)
 True
 >>> add_down(1.0, 2.0) == add_up(1.0, 2.0) == 3.0

@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from core.codegen import Kernels, compile_kernels, surface_outputs
-from core.expr import FormulaError, Graph, printable
+from .codegen import Kernels, compile_kernels, surface_outputs
+from .expr import FormulaError, Graph, printable
 
 #: Folder of the sample surfaces shipped with paratrace.
 SAMPLE_DIR = Path(__file__).resolve().parent.parent / "sample_surfaces"

@@ -18,10 +18,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from core.camera import primary_rays
-from core.config import TraceOptions, TreeOptions
-from core.render import prepare
-from core.verify import fast_hits, judge, reference_hits
+from .camera import primary_rays
+from .config import TraceOptions, TreeOptions
+from .render import prepare
+from .verify import fast_hits, judge, reference_hits
 
 #: The default sweep: knob name -> values (one knob varied at a time).
 SWEEP = {

@@ -31,10 +31,10 @@ import numba
 import numpy as np
 from numba import prange, types
 
-from core import enclosure as enc
-from core.codegen import INTERVAL_FN, POINT_FN
-from core.config import TreeOptions
-from core.interval import iadd, ihull, iintersect, imul, isub
+from . import enclosure as enc
+from .codegen import INTERVAL_FN, POINT_FN
+from .config import TreeOptions
+from .interval import iadd, ihull, iintersect, imul, isub
 
 #: Node flag bits above the record's FLAG_* bits (core.enclosure): the limit that stopped it.
 LIMIT_DEPTH = 16
@@ -457,7 +457,7 @@ def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree
 
     Examples
     --------
-    >>> from core.scene import load_surface
+    >>> from paratrace.core.scene import load_surface
     >>> t = build_tree(load_surface("sphere"))
     >>> t.leaves > 1 and not any(t.limits.values())
     True

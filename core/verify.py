@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.camera import primary_rays
-from core.reference import HIT, MISS, UNDECIDED, ReferenceOptions, reference_trace
-from core.render import nearest
+from .camera import primary_rays
+from .reference import HIT, MISS, UNDECIDED, ReferenceOptions, reference_trace
+from .render import nearest
 
 #: A depth counts as right within this share of the scene's size (beyond the certified
 #: enclosure of the reference).

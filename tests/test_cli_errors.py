@@ -5,8 +5,7 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from app.cli import main
+from paratrace.app.cli import main
 
 #: (formula, column or None, what the message must say)
 BAD_FORMULAS = [
@@ -183,7 +182,7 @@ def test_bad_surface_file_gives_one_line_and_status_2(capsys, tmp_path, text, me
 def test_console_script_exit_status_and_single_line():
     """The real command line, in a subprocess: status 2 and one line, no traceback."""
     exe = Path(sys.executable).with_name("paratrace")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "app.cli"]
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "paratrace"]
     r = subprocess.run(cmd + ["enclose", "sin(u) + cos(w)", "--u", "0", "1", "--v", "0", "1"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 2

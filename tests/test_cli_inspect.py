@@ -5,8 +5,7 @@ import math
 
 import numpy as np
 import pytest
-
-from app.cli import main
+from paratrace.app.cli import main
 
 
 def run_json(capsys, *argv):

@@ -11,10 +11,10 @@ from pathlib import Path
 import mpmath
 import numpy as np
 import pytest
+from paratrace.core.codegen import compile_kernels, generate_source, surface_outputs
+from paratrace.core.expr import Graph
+from paratrace.core.scene import Surface
 
-from core.codegen import compile_kernels, generate_source, surface_outputs
-from core.expr import Graph
-from core.scene import Surface
 from tests import naive
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -131,7 +131,7 @@ def test_kernels_compile_directly_from_a_graph():
 _CHILD = textwrap.dedent("""
     import json, sys, time
     t0 = time.perf_counter()
-    from core.scene import load_surface
+    from paratrace.core.scene import load_surface
     s = load_surface("cycloid")
     k = s.kernels()
     print(json.dumps({"cached": k.cached, "seconds": k.seconds, "key": k.key,

@@ -35,16 +35,15 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from numba import types
-
-from core import enclosure as enc
-from core.codegen import INTERVAL_FN, POINT_FN
-from core.config import TreeOptions
-from core.enclosure import enclose_part
-from core.expr import FormulaError
-from core.interval import iadd, imul
-from core.rounding import down, up
-from core.scene import Surface, load_surface, sample_names
-from core.tree import LIMITS, build_tree
+from paratrace.core import enclosure as enc
+from paratrace.core.codegen import INTERVAL_FN, POINT_FN
+from paratrace.core.config import TreeOptions
+from paratrace.core.enclosure import enclose_part
+from paratrace.core.expr import FormulaError
+from paratrace.core.interval import iadd, imul
+from paratrace.core.rounding import down, up
+from paratrace.core.scene import Surface, load_surface, sample_names
+from paratrace.core.tree import LIMITS, build_tree
 
 #: Points checked in this run (``sampled``: (node, u, v) drawn; ``defined``: those with a
 #: non-empty value; ``checks``: point × enclosure memberships tested, each over 3 slabs).

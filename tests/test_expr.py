@@ -4,8 +4,7 @@ from fractions import Fraction
 
 import mpmath
 import pytest
-
-from core.expr import CONSTANTS, FormulaError, Graph
+from paratrace.core.expr import CONSTANTS, FormulaError, Graph
 
 
 def test_constants_pi_and_e_are_enclosed_not_rounded():

@@ -4,8 +4,7 @@ import os
 import stat
 
 import pytest
-
-from app.files import atomic_output, atomic_path
+from paratrace.app.files import atomic_output, atomic_path
 
 
 def test_new_file_gets_the_umask_mode(tmp_path):

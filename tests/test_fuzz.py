@@ -57,10 +57,9 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from app.cli import main
-from core.expr import CONSTANTS, FUNCTIONS, FormulaError, Graph
-from core.scene import SAMPLE_DIR, SceneError, load_scene
+from paratrace.app.cli import main
+from paratrace.core.expr import CONSTANTS, FUNCTIONS, FormulaError, Graph
+from paratrace.core.scene import SAMPLE_DIR, SceneError, load_scene
 
 #: Multiplies every generator's number of examples (``PARATRACE_FUZZ_SCALE=10`` for a long run).
 SCALE = float(os.environ.get("PARATRACE_FUZZ_SCALE", "1"))
@@ -95,7 +94,8 @@ def _warm():
     """Load now what the first input would load inside its deadline (and inside the guard
     against code being run): the render, tree and verify modules, the interval functions
     that fold constants."""
-    for module in ("app.images", "core.render", "core.tree", "core.verify"):
+    for module in ("paratrace.app.images", "paratrace.core.render", "paratrace.core.tree",
+                   "paratrace.core.verify"):
         importlib.import_module(module)
     for text in _WARM_FORMULAS:
         with contextlib.suppress(FormulaError):
@@ -1149,7 +1149,7 @@ def test_binary_junk_is_rejected_in_one_line(capsys, tmp_path, name, data):
 def test_no_traceback_reaches_a_user_of_the_console_script(tmp_path):
     """A handful of the same inputs through ``paratrace`` in subprocesses."""
     exe = Path(sys.executable).with_name("paratrace")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "app.cli"]
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "paratrace"]
     marker = tmp_path / "MARKER"
     out = tmp_path / "out"
     out.mkdir()
@@ -1261,7 +1261,7 @@ def test_huge_camera_coordinates_give_one_line(capsys, tmp_path):
 def test_huge_decimal_exponent_does_not_hang():
     """The parser built the exact Fraction of a literal: 1e99999999 took minutes."""
     exe = Path(sys.executable).with_name("paratrace")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "app.cli"]
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "paratrace"]
     try:
         r = subprocess.run(cmd + enclose_argv("1e99999999"), capture_output=True, text=True,
                            timeout=20)

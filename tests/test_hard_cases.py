@@ -21,14 +21,21 @@ import math
 
 import numpy as np
 import pytest
-
-from core.camera import framing_camera, primary_rays
-from core.intersect import trace
-from core.reference import HIT, MISS, UNDECIDED, reference_trace
-from core.render import SECONDARY_TMIN, prepare, render
-from core.scene import Camera, Light, PlacedSurface, Scene, Surface, load_scene, load_surface
-from core.tree import build_tree
-from core.verify import verify
+from paratrace.core.camera import framing_camera, primary_rays
+from paratrace.core.intersect import trace
+from paratrace.core.reference import HIT, MISS, UNDECIDED, reference_trace
+from paratrace.core.render import SECONDARY_TMIN, prepare, render
+from paratrace.core.scene import (
+    Camera,
+    Light,
+    PlacedSurface,
+    Scene,
+    Surface,
+    load_scene,
+    load_surface,
+)
+from paratrace.core.tree import build_tree
+from paratrace.core.verify import verify
 
 #: The verify size of most cases (the reference costs 0.1-1.5 ms per ray).
 SIZE = (48, 36)

@@ -9,9 +9,8 @@ import matplotlib
 import numpy as np
 import OpenImageIO as oiio
 import pytest
-
-from app import images
-from app.images import (
+from paratrace.app import images
+from paratrace.app.images import (
     NO_HIT_GREY,
     heatmap_rgb,
     read_exr,
@@ -262,8 +261,8 @@ def test_failed_write_leaves_no_file_and_keeps_an_existing_one(tmp_path, monkeyp
         from matplotlib.figure import Figure
         monkeypatch.setattr(Figure, "savefig", _fail)
     else:
-        import app.files
-        monkeypatch.setattr(app.files.os, "fsync", _fail)
+        import paratrace.app.files
+        monkeypatch.setattr(paratrace.app.files.os, "fsync", _fail)
 
     fresh = tmp_path / f"fresh{suffix}"
     with pytest.raises(RuntimeError, match="simulated"):

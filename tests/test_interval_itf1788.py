@@ -12,8 +12,7 @@ import struct
 from pathlib import Path
 
 import pytest
-
-from core import interval as iv
+from paratrace.core import interval as iv
 
 DATA = Path(__file__).resolve().parent / "data" / "itf1788"
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "testdata" / "itf1788"

@@ -29,10 +29,9 @@ import mpmath
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from core import interval as iv
-from core.ops import INTERVAL
-from core.rounding import MAX, REDUCE_MAX, TINY
+from paratrace.core import interval as iv
+from paratrace.core.ops import INTERVAL
+from paratrace.core.rounding import MAX, REDUCE_MAX, TINY
 
 INF = math.inf
 NAN = math.nan

@@ -54,10 +54,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, reject, settings
 from hypothesis import strategies as st
+from paratrace.core.expr import FormulaError
+from paratrace.core.ops import point_value
+from paratrace.core.scene import Surface
 
-from core.expr import FormulaError
-from core.ops import point_value
-from core.scene import Surface
 from tests import naive
 
 #: Surfaces (compiled kernels) per run.
@@ -308,7 +308,7 @@ def test_interval_kernel_encloses_mpmath_values_and_derivatives(texts, data):
 
 def test_formula_strategy_reaches_every_function_and_operator():
     """The generator can write every function of the language (a guard for edits)."""
-    from core.expr import FUNCTIONS
+    from paratrace.core.expr import FUNCTIONS
 
     assert set(FUNCTIONS) <= set(_FUNCTIONS) | set(_CALLS)
 

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from core.reference import (
+from paratrace.core.reference import (
     HIT,
     MISS,
     REASON_BUDGET,
@@ -22,7 +21,7 @@ from core.reference import (
     reference_intersect,
     reference_trace,
 )
-from core.scene import Surface, load_surface
+from paratrace.core.scene import Surface, load_surface
 
 mpmath.mp.dps = 60
 

@@ -5,12 +5,11 @@ import math
 
 import numpy as np
 import pytest
-
-from app.cli import main
-from app.images import read_exr
-from core.camera import frame, primary_rays, sample_offsets
-from core.render import prepare, render
-from core.scene import Camera, Light, PlacedSurface, Scene, load_scene, load_surface
+from paratrace.app.cli import main
+from paratrace.app.images import read_exr
+from paratrace.core.camera import frame, primary_rays, sample_offsets
+from paratrace.core.render import prepare, render
+from paratrace.core.scene import Camera, Light, PlacedSurface, Scene, load_scene, load_surface
 
 SMALL = (64, 48)
 

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import mpmath
 import numpy as np
 import pytest
+from paratrace.core.scene import load_surface, sample_names
 
-from core.scene import load_surface, sample_names
 from tests import naive
 
 #: Relative tolerance against the surface's scale, max(1, largest |value|) of the quantity.

@@ -2,9 +2,9 @@
 
 import csv
 
-from app.cli import main
-from core.scene import load_scene
-from core.tradeoff import Row, pareto, run_sweep, settings
+from paratrace.app.cli import main
+from paratrace.core.scene import load_scene
+from paratrace.core.tradeoff import Row, pareto, run_sweep, settings
 
 
 def _row(seconds, error):
@@ -38,7 +38,7 @@ def test_a_loose_newton_tolerance_shows_as_error_and_the_defaults_as_exact():
 
 
 def test_tradeoff_command_writes_table_csv_and_plot(tmp_path, capsys, monkeypatch):
-    import core.tradeoff as tradeoff
+    import paratrace.core.tradeoff as tradeoff
     monkeypatch.setattr(tradeoff, "SWEEP", {"max_iterations": [2]})
     plot, table = tmp_path / "t.png", tmp_path / "t.csv"
     assert main(["tradeoff", "raindrop", "--size", "20x15", "--time-size", "20x15",

@@ -7,11 +7,10 @@ options do, and the memory per part.
 
 import numpy as np
 import pytest
-
-from core import enclosure as enc
-from core.config import TreeOptions
-from core.scene import Surface, load_surface, sample_names
-from core.tree import LIMIT_PARTS, build_tree
+from paratrace.core import enclosure as enc
+from paratrace.core.config import TreeOptions
+from paratrace.core.scene import Surface, load_surface, sample_names
+from paratrace.core.tree import LIMIT_PARTS, build_tree
 
 
 @pytest.fixture(scope="module")

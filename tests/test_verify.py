@@ -5,16 +5,15 @@ import json
 
 import numpy as np
 import pytest
-
-from app.cli import main
-from core.camera import primary_rays
-from core.config import TraceOptions, TreeOptions
-from core.intersect import ITERATIONS, trace
-from core.reference import HIT, MISS, reference_trace
-from core.render import prepare, render
-from core.scene import load_scene, load_surface
-from core.tree import build_tree
-from core.verify import verify
+from paratrace.app.cli import main
+from paratrace.core.camera import primary_rays
+from paratrace.core.config import TraceOptions, TreeOptions
+from paratrace.core.intersect import ITERATIONS, trace
+from paratrace.core.reference import HIT, MISS, reference_trace
+from paratrace.core.render import prepare, render
+from paratrace.core.scene import load_scene, load_surface
+from paratrace.core.tree import build_tree
+from paratrace.core.verify import verify
 
 SIZE = (64, 48)
 

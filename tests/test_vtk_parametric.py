@@ -52,8 +52,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 import vtkmodules.vtkCommonComputationalGeometry as vcg
+from paratrace.core.scene import Surface, load_surface
 
-from core.scene import Surface, load_surface
 from tests import naive
 
 #: Kernel against mpmath, relative to max(1, largest |value|) of the quantity.

@@ -33,7 +33,7 @@ def _deterministic_theme():
 @pytest.fixture
 def make_app():
     """Build apps (closed after the test): ``make_app("torus", level=5, tolerance=0.2)``."""
-    from app.gui import build_app
+    from paratrace.app.gui import build_app
 
     apps = []
 

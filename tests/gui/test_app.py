@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from paratrace.core.expr import FormulaError
+from paratrace.core.scene import SceneError
 
-from core.expr import FormulaError
-from core.scene import SceneError
 from tests.gui.drive import slide
 
 
@@ -114,7 +114,7 @@ def test_scene_with_several_surfaces(make_app):
 
 
 def test_run_writes_a_screenshot(tmp_path):
-    from app.gui import run
+    from paratrace.app.gui import run
 
     out = tmp_path / "window.png"
     assert run("sphere", screenshot=str(out), window_size=(600, 240), size=(40, 36),
@@ -123,7 +123,7 @@ def test_run_writes_a_screenshot(tmp_path):
 
 
 def test_run_raises_one_line_errors(tmp_path):
-    from app.gui import run
+    from paratrace.app.gui import run
 
     with pytest.raises(SceneError, match="did you mean 'sphere'"):
         run("spher", screenshot=str(tmp_path / "a.png"))
@@ -142,8 +142,7 @@ def test_run_raises_one_line_errors(tmp_path):
 
 def test_run_without_a_display_says_so(monkeypatch):
     import pyvista as pv
-
-    from app.gui import run
+    from paratrace.app.gui import run
 
     monkeypatch.setattr(pv, "OFF_SCREEN", False)
     monkeypatch.delenv("DISPLAY", raising=False)

@@ -7,8 +7,8 @@ them check the state the picture should show.
 from __future__ import annotations
 
 import numpy as np
+from paratrace.app.gui_controls import surface_choices
 
-from app.gui_controls import surface_choices
 from tests.gui.drive import slide, tick
 
 

@@ -1,0 +1,5 @@
+"""``python -m paratrace`` is the ``paratrace`` command."""
+
+from paratrace.app.cli import main
+
+raise SystemExit(main())
