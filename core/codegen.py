@@ -18,8 +18,8 @@ builder and the tracer, compiled once, take them as first-class function argumen
 (:data:`POINT_FN`, :data:`INTERVAL_FN`) for any surface, and the numba cache of those
 callers stays valid across surfaces.
 
-The generated module lives in the kernel cache (:func:`cache_dir`) under a name made from
-the hash of its text.  numba's on-disk cache (``cache=True``) keeps its machine code, so a
+The generated module lives in the kernel cache (:func:`core.cache.cache_root`) under a name made
+from the hash of its text.  numba's on-disk cache (``cache=True``) keeps its machine code, so a
 second process only loads it.  The text includes a fingerprint of the interval modules it
 calls, so editing those invalidates the cache (numba itself only watches the file it
 compiles).
@@ -44,8 +44,8 @@ from numba import types
 
 from . import ops
 from .autodiff import tangents
-from .cache import cache_dir
-from .expr import Graph
+from .cache import cache_root
+from .expr import Graph, check_compile_size
 
 
 def njit_first_class(sig, **options):
@@ -268,6 +268,9 @@ def generate_source(g: Graph, outputs: list[int | None], title: str = "") -> str
 def compile_kernels(g: Graph, outputs: list[int | None], title: str = "") -> Kernels:
     """Generate, compile (or load from the disk cache) and return the surface's kernels.
 
+    Raises :class:`core.expr.FormulaError` (one line) for a graph larger than
+    :func:`core.expr.compile_limit` operations, which LLVM would take minutes to compile.
+
     Examples
     --------
     >>> from paratrace.core.expr import Graph
@@ -278,12 +281,13 @@ def compile_kernels(g: Graph, outputs: list[int | None], title: str = "") -> Ker
     (6.0, 3.0, 2.0)
     """
     t0 = time.perf_counter()
+    check_compile_size(g, outputs, title or "surface")   # before LLVM spends minutes on it
     source = generate_source(g, outputs, title)
     key = hashlib.sha256(source.encode()).hexdigest()[:24]
     with _lock:
         if key in _loaded:
             return _loaded[key]
-        folder = cache_dir() / "kernels"
+        folder = cache_root() / "kernels"
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / f"k_{key}.py"
         if not path.exists() or path.read_text() != source:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import ast
 import difflib
 import math
+import os
 import re
 import warnings
 from dataclasses import dataclass
@@ -54,6 +55,14 @@ MAX_FORMULA_LENGTH = 20_000
 MAX_DEPTH = 200
 #: Most nodes in one graph.
 MAX_NODES = 50_000
+#: Most operations one surface's kernels may hold (the formulas and their u- and
+#: v-derivatives, after common subexpressions are merged). LLVM's compile time grows faster
+#: than the size of a function: balanced sums of ``sin(k*u+v)`` took 20 s at 539
+#: operations, 51 s at 1079 and 128 s at 2159 on a busy machine (about a third of that on an
+#: idle one); 1000 terms (9000 operations) took more than nine minutes. The samples need at
+#: most 165. ``$PARATRACE_MAX_OPERATIONS`` raises it.
+MAX_COMPILE_OPERATIONS = 1200
+COMPILE_LIMIT_ENV = "PARATRACE_MAX_OPERATIONS"
 
 _COMMUTATIVE = frozenset({"add", "mul", "min", "max"})
 _BINOPS = {ast.Add: "add", ast.Sub: "sub", ast.Mult: "mul", ast.Div: "div", ast.Pow: "pow"}
@@ -323,6 +332,40 @@ class Graph:
         if n.op == "pown":
             return f"({a[0]} ** {n.attr})"
         return f"{n.op}({', '.join(a)})"
+
+
+def compile_limit() -> int:
+    """:data:`MAX_COMPILE_OPERATIONS`, or ``$PARATRACE_MAX_OPERATIONS`` if set (an integer)."""
+    text = os.environ.get(COMPILE_LIMIT_ENV, "").strip()
+    if text:
+        try:
+            return int(text)
+        except ValueError:
+            raise FormulaError(f"{COMPILE_LIMIT_ENV}={text!r} is not an integer",
+                               field=COMPILE_LIMIT_ENV) from None
+    return MAX_COMPILE_OPERATIONS
+
+
+def check_compile_size(g: Graph, outputs, name: str = "surface") -> int:
+    """Refuse a graph too large to compile in seconds; returns its number of operations.
+
+    The count is of the nodes the ``outputs`` reach (after hash-consing, i.e. common
+    subexpressions merged), parameters and constants included.
+
+    Raises
+    ------
+    FormulaError
+        One line naming the surface, its size, the limit and how to raise it.
+    """
+    size = len(g.reachable(outputs))
+    limit = compile_limit()
+    if size > limit:
+        raise FormulaError(
+            f"surface '{name}' is too large to compile: {size} operations with its "
+            f"derivatives, after common subexpressions (limit {limit}; set "
+            f"{COMPILE_LIMIT_ENV}={size} to try, compiling may take many minutes)",
+            field="x, y, z")
+    return size
 
 
 class _Parser:
