@@ -25,7 +25,8 @@ from .camera import framing_camera, primary_rays
 from .config import TraceOptions, TreeOptions
 from .intersect import COUNT_FIELDS, FAILURES, ITERATIONS, NODES, RETRIES, trace
 from .scene import Light, Scene
-from .tree import Tree, build_tree
+from .tree import Tree
+from .tree_cache import cached_tree
 
 #: Blinn–Phong constants: ambient share, specular weight and exponent.
 AMBIENT = 0.12
@@ -90,9 +91,9 @@ def prepare(scene: Scene, tree_options: TreeOptions | None = None,
     for placed in scene.surfaces:
         k = placed.surface.kernels()
         compile_s += k.seconds
-        t0 = time.perf_counter()
-        tree = build_tree(placed.surface, tree_options, placed.params or None)
-        build_s += time.perf_counter() - t0
+        tree, built = cached_tree(placed.surface, tree_options, placed.params or None)
+        compile_s += built.compile_seconds         # numba's lazy compiles, not the build
+        build_s += built.build_seconds
         trees.append(tree)
         kernels.append(k)
         b_lo, b_hi = _bounds(tree)

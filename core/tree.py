@@ -63,6 +63,15 @@ def _box_diagonal(rec):
     return math.sqrt(s) if s == s else math.inf
 
 
+#: build_tree's ``progress`` callback while it runs (called from the numba level loop).
+_progress: list = [None]
+
+
+def _level_done(levels: int, parts: int) -> None:
+    if _progress[0] is not None:
+        _progress[0](levels, parts)
+
+
 _SUBDIVIDE_SIG = types.Tuple((
     types.float64[:, ::1], types.float64[:, ::1], types.int32[::1], types.int16[::1],
     types.int32[:, ::1], types.uint8[::1]))(
@@ -173,6 +182,8 @@ def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_w
             children[i, 0] = n
             children[i, 1] = n + 1
             n += 2
+        with numba.objmode():          # progress: one level done, n parts so far
+            _level_done(int(level[first]) + 1, n)
         first = last
     return (domain[:n].copy(), recs[:n].copy(), parent[:n].copy(), level[:n].copy(),
             children[:n].copy(), flags[:n].copy())
@@ -446,7 +457,8 @@ class Tree:
         return out
 
 
-def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree:
+def build_tree(surface, options: TreeOptions | None = None, params=None,
+               progress=None) -> Tree:
     """Subdivide a surface into parts and enclose them (Sects. 2 and 4).
 
     Parameters
@@ -454,6 +466,8 @@ def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree
     surface : core.scene.Surface
     options : TreeOptions, default ``TreeOptions()``
     params : parameter values (dict or sequence); default the surface's own.
+    progress : callable ``(levels_done, parts_so_far)``, optional
+        Called once per level of the top-down build (from the level loop).
 
     Examples
     --------
@@ -469,12 +483,16 @@ def build_tree(surface, options: TreeOptions | None = None, params=None) -> Tree
     start = time.perf_counter()
     root = np.array([surface.u[0], surface.u[1], surface.v[0], surface.v[1]], dtype=np.float64)
     scale = surface_scale(kernels, surface.u, surface.v, pk)
-    domain, recs, parent, level, children, flags = _subdivide(
-        kernels.point, kernels.interval, pk, root, float(options.tolerance),
-        float(options.min_size * scale), int(options.max_depth),
-        float(options.min_width * (root[1] - root[0])),
-        float(options.min_width * (root[3] - root[2])), int(options.max_parts),
-        float(options.singular_width), float(options.max_corner * scale))
+    _progress[0] = progress
+    try:
+        domain, recs, parent, level, children, flags = _subdivide(
+            kernels.point, kernels.interval, pk, root, float(options.tolerance),
+            float(options.min_size * scale), int(options.max_depth),
+            float(options.min_width * (root[1] - root[0])),
+            float(options.min_width * (root[3] - root[2])), int(options.max_parts),
+            float(options.singular_width), float(options.max_corner * scale))
+    finally:
+        _progress[0] = None
     n = len(level)
     oriented = options.enclosure == "parallelepiped"
     dirs = np.empty((n, 3, 3))
