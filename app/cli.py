@@ -313,6 +313,10 @@ def add_tree_options(p: argparse.ArgumentParser) -> None:
                    help=f"enclosure of a part (default {d.enclosure})")
     g.add_argument("--no-reduce", dest="reduce", action="store_false",
                    help="skip the bottom-up reduction of parents")
+    g.add_argument("--no-tree-cache", dest="tree_cache", action="store_false",
+                   help="build the tree afresh and do not store it (render, verify; the cache "
+                   "is PARATRACE_CACHE_DIR/trees, capped by PARATRACE_TREE_CACHE_SIZE, "
+                   "default 1G)")
 
 
 def tree_options(args) -> TreeOptions:
@@ -545,10 +549,36 @@ def cmd_inspect(args) -> int:
     return 0
 
 
+def _prepare(args, scene, tree_opts, trace_opts):
+    """:func:`core.render.prepare` with the tree cache unless ``--no-tree-cache``, and a
+    progress bar for tree builds that take more than a second (on a terminal)."""
+    from ..core import tree_cache
+    from ..core.render import prepare
+
+    progress = None if getattr(args, "quiet", False) else _tree_bar
+    with tree_cache.settings(cache=getattr(args, "tree_cache", True), progress=progress):
+        return prepare(scene, tree_opts, trace_opts)
+
+
+def _tree_bar(name: str):
+    """A reporter for :func:`core.tree_cache.cached_tree`: levels done, parts so far."""
+    from tqdm import tqdm
+
+    bar = tqdm(desc=f"tree of {name}", unit=" levels", delay=1.0, disable=None, leave=False,
+               file=sys.stderr)
+
+    def update(levels: int, parts: int) -> None:
+        bar.set_postfix_str(f"{parts} parts", refresh=False)
+        bar.update(levels - bar.n)
+
+    update.close = bar.close
+    return update
+
+
 def cmd_render(args) -> int:
     from dataclasses import replace
 
-    from ..core.render import prepare, render
+    from ..core.render import render
     from ..core.scene import load_scene
     from . import images
 
@@ -566,7 +596,7 @@ def cmd_render(args) -> int:
     width, height = args.size or (scene.render.width, scene.render.height)
     samples = args.samples or scene.render.samples
     scene.render = replace(scene.render, width=width, height=height, samples=samples)
-    prep = prepare(scene, tree_opts, trace_opts)
+    prep = _prepare(args, scene, tree_opts, trace_opts)
     for tree in prep.trees:
         for line in tree.limit_warnings():
             print(f"paratrace: warning: {line}", file=sys.stderr)
@@ -608,14 +638,13 @@ def cmd_render(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    from ..core.render import prepare
     from ..core.scene import load_scene
     from ..core.verify import verify
 
     tree_opts, trace_opts = tree_options(args), trace_options(args)
     scene = load_scene(args.scene)
     _apply_params(scene, args)
-    prep = prepare(scene, tree_opts, trace_opts)
+    prep = _prepare(args, scene, tree_opts, trace_opts)
     width, height = args.size
     result = verify(prep, width, height)
     result["options"] = {"tree": tree_opts.as_dict(), "trace": trace_opts.as_dict()}

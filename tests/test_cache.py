@@ -208,8 +208,10 @@ _COLD = textwrap.dedent("""
     with event.install_recorder("numba:compile") as rec:
         from paratrace.core import tree_cache
         from paratrace.core.render import prepare, render
-        from paratrace.core.scene import Scene, load_scene
+        from dataclasses import replace
+        from paratrace.core.scene import load_scene
         scene = load_scene(sys.argv[1])
+        scene.render = replace(scene.render, width=8, height=6)
         with tree_cache.settings(cache=False):
             prep = prepare(scene)
         image = render(prep)
@@ -220,10 +222,9 @@ _COLD = textwrap.dedent("""
 
 def test_three_processes_on_one_cold_cache(tmp_path):
     """Three processes compile paratrace's kernels into one empty cache at the same time
-    (about a minute of compiling each); a fourth then compiles nothing."""
+    (minutes of compiling each); a fourth then compiles nothing."""
     scene = tmp_path / "plane.toml"
-    scene.write_text('x = "u"\ny = "v"\nz = "0.25*u*v"\nu = [-1, 1]\nv = [-1, 1]\n'
-                     '[render]\nwidth = 8\nheight = 6\n')
+    scene.write_text('x = "u"\ny = "v"\nz = "0.25*u*v"\nu = [-1, 1]\nv = [-1, 1]\n')
     env = {**os.environ, "PARATRACE_CACHE_DIR": str(tmp_path / "cache")}
     env.pop("NUMBA_CACHE_DIR", None)
     cmd = [sys.executable, "-c", _COLD, str(scene)]

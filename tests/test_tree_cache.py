@@ -242,3 +242,23 @@ def test_build_time_excludes_compile_time():
     assert how.compile_seconds > 0                      # its kernels were compiled here
     assert how.build_seconds + how.compile_seconds <= wall
     assert tree.build_seconds == how.build_seconds
+
+
+def test_no_tree_cache_option_builds_afresh_and_progress_is_offered(trees, tmp_path):
+    seen = []
+    build = tree_cache.build_tree
+
+    def spy(*args, progress=None, **kw):
+        seen.append(progress)
+        return build(*args, progress=progress, **kw)
+
+    tree_cache.build_tree = spy
+    try:
+        out = str(tmp_path / "s.png")
+        base = ["render", "sphere", "--size", "8x6", "--tolerance", "0.5", "-o", out]
+        assert main(base + ["--no-tree-cache"]) == 0
+        assert main(base + ["--no-tree-cache", "--quiet"]) == 0
+    finally:
+        tree_cache.build_tree = build
+    assert len(seen) == 2 and not list(trees.glob("*.npz"))     # built twice, nothing stored
+    assert callable(seen[0]) and seen[1] is None      # a bar unless --quiet
