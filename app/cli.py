@@ -158,6 +158,25 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar="N", help="Embree tessellation sizes (default 16 64 256)")
     o.set_defaults(run=cmd_tradeoff)
 
+    m = sub.add_parser(
+        "mesh", help="a crack-free tessellation within a proven distance of the surface",
+        description="Tessellate every surface of SCENE and write one triangle mesh with "
+        "normals and (u, v) as point data: adaptive, crack-free and within distance E of the "
+        "true surface both ways (proven from the interval derivatives of each cell), or a "
+        "uniform N x N grid of (u, v).")
+    m.add_argument("scene", metavar="SCENE")
+    m.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help="the mesh: .vtp, .vtk, .ply, .obj, .stl or .glb")
+    kind = m.add_mutually_exclusive_group()
+    kind.add_argument("--max-error", type=_positive, metavar="E",
+                      help="largest distance between mesh and surface, in scene units "
+                      "(default: 1e-3 of the scene's size)")
+    kind.add_argument("--grid", type=_count_positive, metavar="N",
+                      help="a uniform N x N grid of (u, v) instead (no error bound)")
+    m.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter value of the (first) surface (may repeat)")
+    m.set_defaults(run=cmd_mesh)
+
     g = sub.add_parser(
         "gui", help="the interactive application",
         description="The pyvista application: the surface with the parallelepipeds of a tree "
@@ -229,6 +248,36 @@ def cmd_tradeoff(args) -> int:
             args.output, rows, front, f"{scene.name}: error on {width}x{height} rays against "
             f"time for {args.time_size[0]}x{args.time_size[1]}")
         print(f"wrote {args.output}")
+    return 0
+
+
+def cmd_mesh(args) -> int:
+    from ..core.scene import load_scene
+    from ..core.tree import surface_scale
+    from . import mesh
+
+    scene = load_scene(args.scene)
+    if Path(args.output).suffix.lower() not in mesh.FORMATS:
+        raise UsageError(f"paratrace mesh: -o {args.output}: unsupported mesh format "
+                         f"'{Path(args.output).suffix}' (use {', '.join(mesh.FORMATS)})")
+    _check_writable(args.output, "-o")
+    _apply_params(scene, args)
+    error = args.max_error
+    if error is None and args.grid is None:
+        error = 1e-3 * max(surface_scale(p.surface.kernels(), p.surface.u, p.surface.v,
+                                         p.surface._values(p.params or None))
+                           for p in scene.surfaces)
+    poly = mesh.scene_mesh(scene, max_error=error, grid=args.grid)
+    mesh.write_mesh(args.output, poly)
+    what = f"{args.grid}x{args.grid} grid" if args.grid else \
+        f"within {error:.3g} (largest cell bound {poly.field_data['error_bound'][0]:.3g})"
+    print(f"{scene.name}: {poly.n_cells} triangles, {poly.n_points} points, {what}; "
+          f"wrote {args.output}")
+    unproven = int(poly.field_data["unproven_cells"][0]) if "unproven_cells" in \
+        poly.field_data else 0
+    if unproven:
+        print(f"paratrace: warning: {unproven} cell(s) stayed above {error:.3g} at a limit "
+              "(a formula undefined there, or the deepest halving)", file=sys.stderr)
     return 0
 
 
