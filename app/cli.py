@@ -1,16 +1,17 @@
 """The ``paratrace`` command line (DESIGN.md, "Command line").
 
 Exit status: 0 done, 1 a check failed, 2 bad input — then one line on stderr says what and
-where, and no traceback is shown.
+where, and no traceback is shown; 130 (SIGINT, Ctrl-C) or 143 (SIGTERM) interrupted — one
+line, every output file as it was, no temporary left behind.
 """
 
 from __future__ import annotations
 
 import argparse
 import difflib
-import json
 import math
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -20,7 +21,8 @@ from .. import __version__
 from ..core.config import ENCLOSURES, TraceOptions, TreeOptions
 from ..core.expr import FormulaError, Graph, printable
 from ..core.scene import SceneError, Surface, load_surface, resolve, sample_names
-from .files import atomic_output
+from .files import atomic_output, json_text, remove_temporaries, together
+from .limits import MAX_SAMPLES, check_memory, default_max_memory, memory_needed, parse_bytes
 
 #: Joins the two values of ``--u LO HI`` into one argparse token (see :func:`_join_pairs`).
 _SEP = "\x1f"
@@ -95,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="a parameter value (may repeat)")
     add_tree_options(i)
+    add_memory_option(i)
     i.set_defaults(run=cmd_inspect)
 
     r = sub.add_parser(
@@ -108,8 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "default: the scene's name with .png")
     r.add_argument("--size", type=_size, metavar="WxH", help="image size (default: the "
                    "scene's [render] size, 640x480)")
-    r.add_argument("--samples", type=_count_positive, metavar="N",
-                   help="rays per pixel (default: the scene's; > 1 antialiases)")
+    r.add_argument("--samples", type=_samples, metavar="N",
+                   help=f"rays per pixel, 1..{MAX_SAMPLES} as a scene's [render] samples "
+                   "(default: the scene's; > 1 antialiases)")
     r.add_argument("--heatmap", metavar="OUT.png",
                    help="Newton iterations per pixel, with a colour scale")
     r.add_argument("--nodes-heatmap", metavar="OUT.png",
@@ -120,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     add_tree_options(r)
     add_trace_options(r)
+    add_memory_option(r)
     r.set_defaults(run=cmd_render)
 
     v = sub.add_parser(
@@ -136,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a parameter value of the (first) surface (may repeat)")
     add_tree_options(v)
     add_trace_options(v)
+    add_memory_option(v)
     v.set_defaults(run=cmd_verify)
 
     o = sub.add_parser(
@@ -203,50 +209,50 @@ def cmd_tradeoff(args) -> int:
     from ..core.scene import load_scene
     from ..core.tradeoff import pareto, run_sweep
     from . import plots, tessellation
-    from .files import atomic_output
 
     scene = load_scene(args.scene)
-    for path, option in ((args.output, "-o"), (args.csv, "--csv")):
-        if path:
-            _check_writable(path, option)
-    width, height = args.size
-    from tqdm import tqdm
-    bar = tqdm(desc="tradeoff", unit="setting", leave=False, disable=None)
+    with together() as outputs:            # the plot and the table renamed together
+        _stage_outputs(outputs, "tradeoff", [("-o", args.output), ("--csv", args.csv)],
+                       _inputs(scene))
+        width, height = args.size
+        from tqdm import tqdm
+        bar = tqdm(desc="tradeoff", unit="setting", leave=False, disable=None)
 
-    def progress(done, total):
-        bar.total = total
-        bar.update(done - bar.n)
+        def progress(done, total):
+            bar.total = total
+            bar.update(done - bar.n)
 
-    rows, ref = run_sweep(scene, width, height, progress=progress, time_size=args.time_size)
-    bar.close()
-    if args.meshes and tessellation.available():
-        from ..core.render import prepare
-        base = prepare(scene)
-        origin, dirs = primary_rays(base.camera, width, height)
-        _, big = primary_rays(base.camera, *args.time_size)
-        rows += tessellation.embree_rows(base, origin, dirs.reshape(-1, 3), ref, width,
-                                         args.meshes, big.reshape(-1, 3))
-    elif args.meshes:
-        print("paratrace: note: embreex is not installed (pip install \".[bench]\"): no "
-              "tessellation on the axes", file=sys.stderr)
-    front = pareto(rows)
-    print(f"{scene.name}: errors on {width}x{height} primary rays (reference in "
-          f"{ref.seconds:.1f} s, {int((ref.status == 2).sum())} undecided), trace times on "
-          f"{args.time_size[0]}x{args.time_size[1]}")
-    print(plots.table(rows, front))
-    if args.csv:
-        buf = io.StringIO()
-        fields = list(rows[0].as_dict()) + ["pareto"]
-        w = csv.DictWriter(buf, fieldnames=fields)
-        w.writeheader()
-        for r, f in zip(rows, front, strict=True):
-            w.writerow({**r.as_dict(), "pareto": f})
-        with atomic_output(args.csv, "w") as fh:
-            fh.write(buf.getvalue())
+        rows, ref = run_sweep(scene, width, height, progress=progress, time_size=args.time_size)
+        bar.close()
+        if args.meshes and tessellation.available():
+            from ..core.render import prepare
+            base = prepare(scene)
+            origin, dirs = primary_rays(base.camera, width, height)
+            _, big = primary_rays(base.camera, *args.time_size)
+            rows += tessellation.embree_rows(base, origin, dirs.reshape(-1, 3), ref, width,
+                                             args.meshes, big.reshape(-1, 3))
+        elif args.meshes:
+            print("paratrace: note: embreex is not installed (pip install \".[bench]\"): no "
+                  "tessellation on the axes", file=sys.stderr)
+        front = pareto(rows)
+        print(f"{scene.name}: errors on {width}x{height} primary rays (reference in "
+              f"{ref.seconds:.1f} s, {int((ref.status == 2).sum())} undecided), trace times on "
+              f"{args.time_size[0]}x{args.time_size[1]}")
+        print(plots.table(rows, front))
+        if args.csv:
+            buf = io.StringIO()
+            fields = list(rows[0].as_dict()) + ["pareto"]
+            w = csv.DictWriter(buf, fieldnames=fields)
+            w.writeheader()
+            for r, f in zip(rows, front, strict=True):
+                w.writerow({**r.as_dict(), "pareto": f})
+            with atomic_output(args.csv, "w") as fh:
+                fh.write(buf.getvalue())
+        if args.output:
+            plots.write_tradeoff_plot(
+                args.output, rows, front, f"{scene.name}: error on {width}x{height} rays against "
+                f"time for {args.time_size[0]}x{args.time_size[1]}")
     if args.output:
-        plots.write_tradeoff_plot(
-            args.output, rows, front, f"{scene.name}: error on {width}x{height} rays against "
-            f"time for {args.time_size[0]}x{args.time_size[1]}")
         print(f"wrote {args.output}")
     return 0
 
@@ -335,6 +341,14 @@ def _count_positive(text: str) -> int:
     return n
 
 
+def _samples(text: str) -> int:
+    n = _count_positive(text)
+    if n > MAX_SAMPLES:
+        raise argparse.ArgumentTypeError(f"must be in 1..{MAX_SAMPLES} (as a scene's "
+                                         f"[render] samples), got {text}")
+    return n
+
+
 def add_tree_options(p: argparse.ArgumentParser) -> None:
     """The options of :class:`core.config.TreeOptions`, with its defaults."""
     d = TreeOptions()
@@ -366,6 +380,30 @@ def add_tree_options(p: argparse.ArgumentParser) -> None:
                    help="build the tree afresh and do not store it (render, verify; the cache "
                    "is PARATRACE_CACHE_DIR/trees, capped by PARATRACE_TREE_CACHE_SIZE, "
                    "default 1G)")
+
+
+def add_memory_option(p: argparse.ArgumentParser) -> None:
+    """``--max-memory``: the estimate of :mod:`app.limits` must stay below it."""
+    p.add_argument("--max-memory", type=_bytes, default=None, metavar="SIZE",
+                   help="refuse up front a run estimated to need more memory than this, e.g. "
+                   "4G or 512M (default: 4G, or half the machine's memory where less)")
+
+
+def _bytes(text: str) -> int:
+    try:
+        return parse_bytes(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _check_memory(args, *, pixels: int = 0, rays: int = 0, trees: int = 0,
+                  image_what: str = "") -> None:
+    """Refuse (exit 2, one line) a run whose memory estimate exceeds ``--max-memory``."""
+    limit = args.max_memory or default_max_memory()
+    need = memory_needed(pixels=pixels, rays=rays, trees=trees, max_parts=args.max_parts)
+    message = check_memory(need, limit, args.command, image_what)
+    if message:
+        raise UsageError(message)
 
 
 def tree_options(args) -> TreeOptions:
@@ -400,13 +438,23 @@ def _nonnegative(text: str) -> float:
     return x
 
 
+#: The largest count an option takes (counts reach numba kernels as 32-bit integers).
+_COUNT_MAX = 2**31 - 1
+
+
 def _count(text: str) -> int:
+    digits = text.strip().lstrip("+-").lstrip("0")
+    if len(digits) > len(str(_COUNT_MAX)) and digits.isdigit():
+        raise argparse.ArgumentTypeError(f"too large: at most {_COUNT_MAX}, got "
+                                         f"{len(digits)} digits")
     try:
         n = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: '{text}'") from None
     if n < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    if n > _COUNT_MAX:
+        raise argparse.ArgumentTypeError(f"too large: at most {_COUNT_MAX}, got {text}")
     return n
 
 
@@ -425,10 +473,6 @@ def _box_bounds(pair, name: str) -> tuple[float, float]:
         raise UsageError(f"paratrace enclose: --{name} needs finite LO <= HI, "
                          f"got [{pair[0]}, {pair[1]}]")
     return lo, hi
-
-
-def _json_bound(x: float):
-    return "inf" if x == math.inf else "-inf" if x == -math.inf else x
 
 
 def _looks_like_surface(text: str) -> bool:
@@ -502,15 +546,13 @@ def cmd_enclose(args) -> int:
     value, du, dv, flag = surface.enclose(u, v, values)
     results = {f: {"value": value[k].tolist(), "du": du[k].tolist(), "dv": dv[k].tolist()}
                for k, f in enumerate(fields)}
-    if args.json:
-        def conv(r):
-            return {k: [_json_bound(b) for b in r[k]] for k in ("value", "du", "dv")}
+    if args.json:                     # +-inf as "inf"/"-inf", undefined (NaN) as null
         out = {"u": list(u), "v": list(v), "defined_everywhere": not flag}
         if fields == ["formula"]:
-            out.update(conv(results["formula"]))
+            out.update(results["formula"])
         else:
-            out.update({f: conv(results[f]) for f in fields})
-        print(json.dumps(out))
+            out.update(results)
+        print(json_text(out))
         return 0
     print(f"box: u in [{u[0]!r}, {u[1]!r}], v in [{v[0]!r}, {v[1]!r}]")
     for f, text in zip(fields, formulas, strict=True):
@@ -526,18 +568,45 @@ def cmd_enclose(args) -> int:
     return 0
 
 
-def _json_number(x: float):
-    return x if math.isfinite(x) else ("inf" if x > 0 else "-inf" if x < 0 else "nan")
-
-
 def cmd_inspect(args) -> int:
-    from ..core.tree import build_tree
+    from ..core.scene import load_scene
 
     options = tree_options(args)
-    surface = load_surface(args.scene)
-    values = _param_values(surface, _param_texts(args), "inspect")
+    scene = load_scene(args.scene)             # a surface, or every surface of a scene
+    _apply_params(scene, args)
+    _check_memory(args, trees=2)               # a surface's tree and its twin at a time
+    several = len(scene.surfaces) > 1
+    if args.export and several:
+        raise UsageError(f"paratrace inspect: --export {args.export}: the scene "
+                         f"'{args.scene}' has {len(scene.surfaces)} surfaces; export the "
+                         "tree of one surface file")
+    with together() as outputs:
+        _stage_outputs(outputs, "inspect", [("--export", args.export)], _inputs(scene))
+        reports = [_inspect_surface(placed.surface,
+                                    placed.surface._values(placed.params or None), options)
+                   for placed in scene.surfaces]
+        if args.export:
+            with atomic_output(args.export) as f:
+                np.savez_compressed(f, **reports[0][1].arrays())
+    summaries = [summary for summary, _ in reports]
+    if args.json:
+        out = {"scene": scene.name, "surfaces": summaries} if several else summaries[0]
+        print(json_text(out))
+        return 0
+    for k, summary in enumerate(summaries):
+        if k:
+            print()
+        _print_inspect(summary, options)
     if args.export:
-        _check_writable(args.export, "--export")
+        print(f"wrote {args.export}")
+    return 0
+
+
+def _inspect_surface(surface, values, options: TreeOptions):
+    """The summary of one surface's tree (and the tree): its per-level volumes against the
+    twin tree of the other enclosure kind, built on the same parts."""
+    from ..core.tree import build_tree
+
     kernels = surface.kernels()
     # the same subdivision for both kinds: only the enclosures differ
     other = "box" if options.enclosure == "parallelepiped" else "parallelepiped"
@@ -552,50 +621,39 @@ def cmd_inspect(args) -> int:
                        "volume_box": b["volume_unreduced"],
                        "volume_box_reduced": b["volume_parallelepiped"]})
     for line in tree.limit_warnings():
-        print(f"paratrace: warning: {line}", file=sys.stderr)
-    if args.export:
-        with atomic_output(args.export) as f:
-            np.savez_compressed(f, **tree.arrays())
+        print(f"paratrace: warning: {surface.name}: {line}", file=sys.stderr)
     summary = {
         "surface": surface.name, "parts": tree.parts, "leaves": tree.leaves,
         "depth": tree.depth, "build_seconds": tree.build_seconds,
         "compile_seconds": kernels.seconds, "kernels_cached": kernels.cached,
         "bytes": tree.nbytes, "bytes_per_part": tree.nbytes / tree.parts,
         "limits": tree.limits, "options": options.as_dict(),
-        "params": dict(zip(surface.params, values.tolist(), strict=True)),
+        "params": dict(zip(surface.params, np.asarray(values).tolist(), strict=True)),
         "levels": levels,
     }
-    if args.json:
-        def clean(o):
-            if isinstance(o, float):
-                return _json_number(o)
-            if isinstance(o, dict):
-                return {k: clean(v) for k, v in o.items()}
-            if isinstance(o, list):
-                return [clean(v) for v in o]
-            return o
-        print(json.dumps(clean(summary)))
-        return 0
-    print(f"{surface.name}: {tree.parts} parts ({tree.leaves} leaves), depth {tree.depth}, "
-          f"built in {tree.build_seconds:.3f} s, {tree.nbytes / tree.parts:.0f} bytes/part")
+    return summary, tree
+
+
+def _print_inspect(summary: dict, options: TreeOptions) -> None:
+    s = summary
+    print(f"{s['surface']}: {s['parts']} parts ({s['leaves']} leaves), depth {s['depth']}, "
+          f"built in {s['build_seconds']:.3f} s, {s['bytes_per_part']:.0f} bytes/part")
     print(f"tolerance {options.tolerance:g}, enclosure {options.enclosure}, reduction "
           f"{'on' if options.reduce else 'off'}; kernels "
-          f"{'loaded' if kernels.cached else 'compiled'} in {kernels.seconds:.2f} s")
+          f"{'loaded' if s['kernels_cached'] else 'compiled'} in "
+          f"{s['compile_seconds']:.2f} s")
     print("summed enclosure volumes per level (the same parts; box/pp = how much larger the "
           "axis boxes are)")
     head = ("level", "nodes", "parallelepipeds", "unreduced", "boxes", "boxes reduced",
             "box/pp")
     print(f"{head[0]:>5} {head[1]:>7} {head[2]:>15} {head[3]:>11} {head[4]:>11} "
           f"{head[5]:>13} {head[6]:>8}")
-    for lv in levels:
+    for lv in s["levels"]:
         p, b = lv["volume_parallelepiped"], lv["volume_box"]
         ratio = b / p if p > 0 else math.inf
         print(f"{lv['level']:5d} {lv['nodes']:7d} {p:15.4g} "
               f"{lv['volume_parallelepiped_unreduced']:11.4g} {b:11.4g} "
               f"{lv['volume_box_reduced']:13.4g} {ratio:8.3g}")
-    if args.export:
-        print(f"wrote {args.export}")
-    return 0
 
 
 def _prepare(args, scene, tree_opts, trace_opts):
@@ -627,9 +685,7 @@ def _tree_bar(name: str):
 def cmd_render(args) -> int:
     from dataclasses import replace
 
-    from ..core.render import render
     from ..core.scene import load_scene
-    from . import images
 
     tree_opts, trace_opts = tree_options(args), trace_options(args)
     scene = load_scene(args.scene)
@@ -637,15 +693,39 @@ def cmd_render(args) -> int:
     if Path(output).suffix.lower() not in (".png", ".exr"):
         raise UsageError(f"paratrace render: -o {output}: unsupported image format "
                          f"'{Path(output).suffix}' (use .png or .exr)")
-    for path, option in ((output, "-o"), (args.heatmap, "--heatmap"),
-                         (args.nodes_heatmap, "--nodes-heatmap"), (args.stats, "--stats")):
-        if path:
-            _check_writable(path, option)
     _apply_params(scene, args)
     width, height = args.size or (scene.render.width, scene.render.height)
     samples = args.samples or scene.render.samples
     scene.render = replace(scene.render, width=width, height=height, samples=samples)
-    prep = _prepare(args, scene, tree_opts, trace_opts)
+    _check_memory(args, pixels=width * height, rays=width * height * samples,
+                  trees=len(scene.surfaces),
+                  image_what=f"{width}x{height} pixels x {samples} samples")
+    with together() as outputs:            # every output renamed at the end, or none
+        _stage_outputs(outputs, "render", [
+            ("-o", output), ("--heatmap", args.heatmap),
+            ("--nodes-heatmap", args.nodes_heatmap), ("--stats", args.stats)],
+            _inputs(scene))
+        image = _render_outputs(args, _prepare(args, scene, tree_opts, trace_opts), output)
+    st = image.stats
+    if not args.quiet:
+        print(f"{scene.name}: {width}x{height}x{samples}, {st['rays']} rays "
+              f"({st['primary_rays']} primary, {st['shadow_rays']} shadow, "
+              f"{st['reflection_rays']} reflection), {st['hits']} hits; "
+              f"{st['newton_iterations_per_hit']:.2f} Newton iterations per hit, "
+              f"{st['nodes_visited_per_ray']:.1f} nodes per ray; "
+              f"tree {st['leaves']} leaves, depth {st['tree_depth']}, "
+              f"built in {st['build_seconds']:.2f} s; traced in {st['trace_seconds']:.2f} s "
+              f"({st['rays_per_second'] / 1e6:.2f} M rays/s); wrote {output}")
+    return 0
+
+
+def _render_outputs(args, prep, output: str):
+    """Trace the prepared scene and write every output asked for (to their temporaries,
+    inside :func:`cmd_render`'s :func:`app.files.together`)."""
+    from ..core.render import render
+    from . import images
+
+    height = prep.scene.render.height
     for tree in prep.trees:
         for line in tree.limit_warnings():
             print(f"paratrace: warning: {line}", file=sys.stderr)
@@ -674,16 +754,7 @@ def cmd_render(args) -> int:
                              vmax=_scale_top(image.nodes.ravel()))
     if args.stats:
         images.write_json(args.stats, st)
-    if not args.quiet:
-        print(f"{scene.name}: {width}x{height}x{samples}, {st['rays']} rays "
-              f"({st['primary_rays']} primary, {st['shadow_rays']} shadow, "
-              f"{st['reflection_rays']} reflection), {st['hits']} hits; "
-              f"{st['newton_iterations_per_hit']:.2f} Newton iterations per hit, "
-              f"{st['nodes_visited_per_ray']:.1f} nodes per ray; "
-              f"tree {st['leaves']} leaves, depth {st['tree_depth']}, "
-              f"built in {st['build_seconds']:.2f} s; traced in {st['trace_seconds']:.2f} s "
-              f"({st['rays_per_second'] / 1e6:.2f} M rays/s); wrote {output}")
-    return 0
+    return image
 
 
 def cmd_verify(args) -> int:
@@ -693,12 +764,14 @@ def cmd_verify(args) -> int:
     tree_opts, trace_opts = tree_options(args), trace_options(args)
     scene = load_scene(args.scene)
     _apply_params(scene, args)
-    prep = _prepare(args, scene, tree_opts, trace_opts)
     width, height = args.size
+    _check_memory(args, pixels=width * height, rays=width * height,
+                  trees=len(scene.surfaces), image_what=f"{width}x{height} rays")
+    prep = _prepare(args, scene, tree_opts, trace_opts)
     result = verify(prep, width, height)
     result["options"] = {"tree": tree_opts.as_dict(), "trace": trace_opts.as_dict()}
     if args.json:
-        print(json.dumps(result))
+        print(json_text(result))
     else:
         print(f"{scene.name}: {result['rays']} rays at {width}x{height}, {result['hits']} "
               f"certified hits; missed {result['missed']}, false hits "
@@ -729,11 +802,115 @@ def _check_writable(path: str, option: str) -> None:
         raise UsageError(f"paratrace: {option} {path}: is a directory")
 
 
+def _inputs(scene) -> list[str]:
+    """The files a command reads: the scene file and every surface file it places."""
+    paths = [scene.source] + [p.surface.source for p in scene.surfaces]
+    return list(dict.fromkeys(p for p in paths if p))
+
+
+def _same_file(a: str, b: str) -> bool:
+    if os.path.realpath(a) == os.path.realpath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def _stage_outputs(outputs, command: str, named, inputs) -> None:
+    """Check and reserve every output ``(option, path)`` before the work starts: an output
+    that is one of the ``inputs``, or two outputs that are the same file, are refused (exit
+    2); an output that cannot be created fails now, with nothing done or touched."""
+    for option, path in named:
+        if not path:
+            continue
+        _check_writable(path, option)
+        for source in inputs:
+            if _same_file(path, source):
+                raise UsageError(f"paratrace {command}: {option} {path} is an input of this "
+                                 f"command ('{source}'): choose another output name")
+        try:
+            outputs.reserve(path, option)
+        except FileExistsError as err:
+            raise UsageError(f"paratrace {command}: {err}") from None
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT (Ctrl-C) or SIGTERM arrived: stop, remove temporaries, exit 128 + signal."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+#: The signal that interrupted this run (0: none); a second one only waits for the cleanup.
+_signalled = [0]
+
+
+def _on_signal(signum, frame):
+    if _signalled[0]:
+        return
+    _signalled[0] = signum
+    raise Interrupted(signum)
+
+
+def _install_signal_handlers() -> dict:
+    """Turn SIGINT and SIGTERM into :class:`Interrupted` (a SIGINT that the caller ignores,
+    as ``nohup`` does, stays ignored); returns the handlers to restore."""
+    previous = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            old = signal.getsignal(sig)
+            if sig == signal.SIGINT and old == signal.SIG_IGN:
+                continue
+            previous[sig] = signal.signal(sig, _on_signal)
+    except ValueError:                 # not the main thread: leave signals alone
+        pass
+    _signalled[0] = 0
+    return previous
+
+
+def _interrupt_of(err: BaseException) -> int:
+    """The signal number if ``err`` is (or was caused by) an interrupt, else 0: numba turns
+    a KeyboardInterrupt raised in a callback into ``SystemError: CPUDispatcher(...)``."""
+    seen = set()
+    while err is not None and id(err) not in seen:
+        seen.add(id(err))
+        if isinstance(err, KeyboardInterrupt):
+            return getattr(err, "signum", signal.SIGINT)
+        err = err.__cause__ or err.__context__
+    return _signalled[0]
+
+
+def _interrupted(signum: int) -> int:
+    remove_temporaries()
+    name = signal.Signals(signum).name
+    print(f"paratrace: interrupted by {name}: stopped; output files left as they were",
+          file=sys.stderr)
+    return 128 + signum
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    previous = _install_signal_handlers()
+    try:
+        return _main(argv)
+    except BaseException as err:       # an interrupt that came during the error handling
+        signum = _interrupt_of(err)
+        if not signum:
+            raise
+        return _interrupted(signum)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _main(argv: list[str]) -> int:
     try:
         args = build_parser().parse_args(_join_pairs(argv))
         return args.run(args)
+    except KeyboardInterrupt as err:
+        return _interrupted(_interrupt_of(err))
     except UsageError as err:
         print(printable(str(err)), file=sys.stderr)
     except (FormulaError, SceneError) as err:
@@ -742,7 +919,14 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except OSError as err:             # an output file that cannot be written
+        if _interrupt_of(err):
+            return _interrupted(_interrupt_of(err))
         print(printable(f"paratrace: {err}"), file=sys.stderr)
+    except Exception as err:
+        signum = _interrupt_of(err)
+        if not signum:
+            raise
+        return _interrupted(signum)
     return 2
 
 

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-from .files import atomic_output, atomic_path
+from .files import atomic_output, atomic_path, json_text
 
 #: Colour of pixels without a hit in heatmaps: a neutral grey, far from every viridis colour.
 NO_HIT_GREY = (0.5, 0.5, 0.5)
@@ -42,6 +42,7 @@ CHANNEL_ORDER_ATTRIBUTE = "paratrace:channels"
 
 _SOFTWARE = "paratrace"
 _FLOAT32_EXACT_INT = 2**24  # integers up to this magnitude are exact in float32
+_PNG_END = bytes.fromhex("0000000049454e44ae426082")  # the IEND chunk that ends every PNG
 
 
 # Target checks and errors
@@ -62,7 +63,9 @@ def _check_target(path) -> Path:
 
 
 def _oiio_write(path: Path, spec, pixels: np.ndarray) -> None:
-    """Write ``pixels`` with ``spec`` atomically to ``path`` (format from the suffix)."""
+    """Write ``pixels`` with ``spec`` atomically to ``path`` (format from the suffix), and read
+    the file back before it replaces anything: a full disk cuts a PNG short without an error
+    from the writer."""
     with atomic_path(path) as tmp:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None:
@@ -76,6 +79,45 @@ def _oiio_write(path: Path, spec, pixels: np.ndarray) -> None:
             closed = out.close()
         if not closed:
             raise OSError(f"cannot write '{path}': {out.geterror()}")
+        _check_read_back(tmp, path, spec, pixels)
+
+
+def _png_is_whole(path: Path) -> bool:
+    """Whether a PNG file ends with its IEND chunk (a cut-off file does not)."""
+    with open(path, "rb") as f:
+        f.seek(0, os.SEEK_END)
+        if f.tell() < len(_PNG_END) + 8:
+            return False
+        f.seek(-len(_PNG_END), os.SEEK_END)
+        return f.read() == _PNG_END
+
+
+def _check_read_back(tmp: Path, path: Path, spec, pixels: np.ndarray) -> None:
+    """Raise a one-line :class:`OSError` unless the file ``tmp`` holds exactly ``pixels``
+    (channel by channel, by name; NaN equals NaN)."""
+    incomplete = f"cannot write '{path}': the file on disk is incomplete (is the disk full?)"
+    if Path(path).suffix.lower() == ".png" and not _png_is_whole(tmp):
+        raise OSError(incomplete)               # before libpng would complain on stderr
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)   # the bytes as stored
+    inp = oiio.ImageInput.open(str(tmp), config)
+    if inp is None:
+        oiio.geterror()
+        raise OSError(incomplete)
+    try:
+        got = inp.spec()
+        back = inp.read_image(0, 0, 0, got.nchannels, spec.format)
+        inp.geterror()
+    finally:
+        inp.close()
+    if back is None or (got.width, got.height) != (spec.width, spec.height) or \
+            sorted(got.channelnames) != sorted(spec.channelnames):
+        raise OSError(incomplete)
+    back = np.asarray(back).reshape(spec.height, spec.width, got.nchannels)
+    order = [list(got.channelnames).index(name) for name in spec.channelnames]
+    if not np.array_equal(back[:, :, order], pixels,
+                          equal_nan=np.issubdtype(pixels.dtype, np.floating)):
+        raise OSError(incomplete)
 
 
 # PNG: 8-bit sRGB pictures
@@ -214,7 +256,7 @@ def write_exr(path, channels: dict[str, np.ndarray]) -> None:
         spec.z_channel = names.index("Z")
     spec.attribute("compression", "zip")
     spec.attribute("Software", _SOFTWARE)
-    spec.attribute(CHANNEL_ORDER_ATTRIBUTE, json.dumps(names))
+    spec.attribute(CHANNEL_ORDER_ATTRIBUTE, json.dumps(names, allow_nan=False))
     _oiio_write(_check_target(path), spec, pixels)
 
 
@@ -447,38 +489,14 @@ def write_heatmap(path, values, label: str = "Newton iterations per pixel", mask
 
 # JSON statistics
 
-def _json_ready(obj):
-    """Replace non-finite floats by "inf", "-inf", "nan" and numpy values by Python ones."""
-    if isinstance(obj, dict):
-        return {(k if isinstance(k, str) else str(k)): _json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_ready(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _json_ready(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        if math.isnan(x):
-            return "nan"
-        if math.isinf(x):
-            return "inf" if x > 0 else "-inf"
-        return x
-    if isinstance(obj, Path):
-        return str(obj)
-    if obj is None or isinstance(obj, str):
-        return obj
-    raise TypeError(f"cannot write {type(obj).__name__} to JSON")
-
-
 def write_json(path, obj) -> None:
     """Write ``obj`` as strict JSON (indented, UTF-8, final newline), atomically.
 
-    JSON has no infinities or NaN, so they are written as the strings ``"inf"``, ``"-inf"``
-    and ``"nan"`` (as ``paratrace enclose --json`` writes unbounded bounds); numpy scalars and
-    arrays become numbers and lists, paths become strings, other dict keys ``str(key)``.
+    JSON has no infinities or NaN: by the convention of every paratrace JSON
+    (:func:`app.files.json_ready`) infinities are the strings ``"inf"`` and ``"-inf"`` (as
+    ``paratrace enclose --json`` writes unbounded bounds) and an undefined value is ``null``;
+    numpy scalars and arrays become numbers and lists, paths become strings, other dict keys
+    ``str(key)``.
 
     Examples
     --------
@@ -488,6 +506,6 @@ def write_json(path, obj) -> None:
     >>> json.loads(target.read_text())
     {'depth_error_max': 'inf', 'hits': 3}
     """
-    text = json.dumps(_json_ready(obj), indent=2, allow_nan=False, ensure_ascii=False) + "\n"
+    text = json_text(obj, indent=2) + "\n"
     with atomic_output(_check_target(path), "wb") as f:
         f.write(text.encode("utf-8"))

@@ -476,8 +476,8 @@ def _placed(table, k: int, path: Path | None) -> PlacedSurface:
         if not isinstance(table["file"], str):
             raise SceneError("must be a string", source=source, field=prefix + "file")
         target = Path(table["file"])
-        if path is not None and not target.is_absolute() and not target.exists():
-            target = path.parent / target
+        if path is not None and not target.is_absolute():
+            target = path.parent / target       # the scene's folder, never the cwd
         if not target.is_file() and table["file"] in sample_names():
             target = SAMPLE_DIR / f"{table['file']}.toml"
         if not target.is_file():

@@ -35,3 +35,46 @@ def test_a_failed_write_leaves_nothing(tmp_path):
         raise RuntimeError("crash")
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["c.txt"]
+
+
+def test_a_short_write_is_detected_and_the_old_file_kept(tmp_path, monkeypatch):
+    """A writer whose bytes did not all reach the disk (size on disk below what was written)
+    fails, and the previous file stays."""
+    import paratrace.app.files as files
+
+    target = tmp_path / "d.json"
+    target.write_text("old")
+    real_fstat = files.os.fstat
+
+    def short(fd):
+        st = real_fstat(fd)
+        return os.stat_result((*st[:6], st.st_size // 2, *st[7:]))
+
+    monkeypatch.setattr(files.os, "fstat", short)
+    with pytest.raises(OSError, match=r"cannot write '.*d.json': only \d+ of 1000 bytes"), \
+            atomic_output(target) as f:
+        f.write(b"x" * 1000)
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["d.json"]
+
+
+def test_a_symbolic_link_is_followed_not_replaced(tmp_path):
+    real = tmp_path / "real.txt"
+    real.write_text("old")
+    link = tmp_path / "link.txt"
+    link.symlink_to(real)
+    with atomic_output(link, "w") as f:
+        f.write("new")
+    assert link.is_symlink() and real.read_text() == "new"
+
+
+def test_temporaries_are_known_and_removed_on_request(tmp_path):
+    """What a signal handler calls: every temporary of an unfinished write goes."""
+    from paratrace.app.files import remove_temporaries, together
+
+    with together() as outputs:
+        outputs.reserve(tmp_path / "e.png", "-o")
+        assert len(list(tmp_path.iterdir())) == 1          # the temporary, reserved
+        removed = remove_temporaries()
+        assert len(removed) == 1 and not list(tmp_path.iterdir())
+    assert not list(tmp_path.iterdir())                    # nothing written, nothing renamed

@@ -328,7 +328,7 @@ def _refuse(constant):
     raise ValueError(f"non-standard JSON constant {constant}")
 
 
-def test_json_is_strict_with_non_finite_as_strings(tmp_path):
+def test_json_is_strict_with_infinities_as_strings_and_nan_as_null(tmp_path):
     stats = {"width": 4, "hits": np.int64(3), "newton_iterations_per_ray": np.float32(2.5),
              "depth_error_max": float("inf"), "low": -np.inf, "normal_error_deg_max": np.nan,
              "reduced": np.bool_(True), "effects": ("shadows",), "levels": np.array([1.0, np.inf]),
@@ -339,7 +339,7 @@ def test_json_is_strict_with_non_finite_as_strings(tmp_path):
     assert text.endswith("\n")
     back = json.loads(text, parse_constant=_refuse)
     assert back == {"width": 4, "hits": 3, "newton_iterations_per_ray": 2.5,
-                    "depth_error_max": "inf", "low": "-inf", "normal_error_deg_max": "nan",
+                    "depth_error_max": "inf", "low": "-inf", "normal_error_deg_max": None,
                     "reduced": True, "effects": ["shadows"], "levels": [1.0, "inf"],
                     "scene": str(tmp_path / "s.toml"), "none": None}
     assert leftovers(tmp_path) == ["stats.json"]
