@@ -215,8 +215,9 @@ _COLD = textwrap.dedent("""
         with tree_cache.settings(cache=False):
             prep = prepare(scene)
         image = render(prep)
+    from paratrace.core.cache import source_fingerprint
     print(json.dumps({"hits": int((image.surface_index >= 0).sum()),
-                      "compiled": len(rec.buffer)}))
+                      "compiled": len(rec.buffer), "core": source_fingerprint()}))
 """)
 
 
@@ -237,7 +238,10 @@ def test_three_processes_on_one_cold_cache(tmp_path):
         assert json.loads(out.splitlines()[-1])["hits"] > 0
     warm = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
     assert warm.returncode == 0, warm.stderr
-    assert json.loads(warm.stdout.splitlines()[-1])["compiled"] == 0, warm.stderr
+    last = json.loads(warm.stdout.splitlines()[-1])
+    cores = {json.loads(out.splitlines()[-1])["core"] for out, _, _ in results}
+    assert cores == {last["core"]}, "core/*.py changed while the test ran: run it again"
+    assert last["compiled"] == 0, warm.stderr
     assert "compiling" not in warm.stderr
 
 
