@@ -1,4 +1,4 @@
-"""The ``paratrace`` command line (DESIGN.md, "Command line").
+"""The ``paratrace`` command line (docs/formats.rst, "Command line").
 
 Exit status: 0 done, 1 a check failed, 2 bad input — then one line on stderr says what and
 where, and no traceback is shown; 130 (SIGINT, Ctrl-C) or 143 (SIGTERM) interrupted — one
@@ -118,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Newton iterations per pixel, with a colour scale")
     r.add_argument("--nodes-heatmap", metavar="OUT.png",
                    help="tree nodes visited per pixel, with a colour scale")
-    r.add_argument("--stats", metavar="OUT.json", help="the statistics (DESIGN.md) as JSON")
+    r.add_argument("--stats", metavar="OUT.json", help="the statistics (docs/formats.rst) as JSON")
     r.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="a parameter value of the (first) surface (may repeat)")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no summary")

@@ -2,7 +2,7 @@
 then renamed.
 
 A crash, a full disk, an interrupt or an error while writing never leaves half a file, and an
-existing file is replaced only by a complete new one (DESIGN.md, "Image files"):
+existing file is replaced only by a complete new one (docs/formats.rst, "Image files"):
 
 - every writer's temporary is flushed, ``fsync``-ed and its size checked against what was
   written before the rename (:func:`atomic_output`; :func:`atomic_path` leaves the content
@@ -312,7 +312,7 @@ def atomic_path(path):
         check_file(entry.tmp, entry.target)
 
 
-# JSON: one convention for every file and every --json (DESIGN.md, "Command line")
+# JSON: one convention for every file and every --json (docs/formats.rst, "Command line")
 
 def json_ready(obj):
     """``obj`` with JSON's gaps filled by the convention: +-infinity as the strings ``"inf"``

@@ -60,7 +60,7 @@ def axis_boxes(bounds, cell_data: dict | None = None) -> pv.UnstructuredGrid:
 
 def finite_frames(origin, edges) -> np.ndarray:
     """Which frames are drawable: the finite ones (unbounded or empty parts give non-finite
-    numbers, DESIGN.md "Contracts")."""
+    numbers, docs/formats.rst "Contracts")."""
     ok = np.all(np.isfinite(origin), axis=1) & np.all(np.isfinite(edges), axis=(1, 2))
     return ok
 
@@ -216,7 +216,7 @@ def image_texture(colours) -> pv.Texture:
 
 
 def camera_from_view(view_camera) -> Camera:
-    """The ray tracer's camera (DESIGN.md "Camera") from a pyvista camera: the same eye,
+    """The ray tracer's camera (docs/formats.rst "Camera") from a pyvista camera: the same eye,
     focal point, up and vertical field of view."""
     return Camera(tuple(map(float, view_camera.position)),
                   tuple(map(float, view_camera.focal_point)),

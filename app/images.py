@@ -1,6 +1,6 @@
 """Image and data files: 8-bit sRGB PNG pictures, float32 EXR data, heatmaps, JSON statistics.
 
-``core/`` computes buffers; this module owns the files (DESIGN.md, "Image files" and
+``core/`` computes buffers; this module owns the files (docs/formats.rst, "Image files" and
 "Statistics"). Every file is written through :mod:`app.files`: to a temporary name beside the
 target, then renamed, so a failed write leaves neither a partial file nor a temporary, and an
 existing file is only ever replaced by a complete one.
@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -39,9 +40,20 @@ NO_HIT_GREY = (0.5, 0.5, 0.5)
 HEATMAP_CMAP = "viridis"
 #: Name of the EXR attribute that keeps the channel order given to :func:`write_exr`.
 CHANNEL_ORDER_ATTRIBUTE = "paratrace:channels"
+#: Name of the EXR attribute that counts, per channel, the values stored as ±FLOAT32_MAX.
+FLOAT32_CLIPPED_ATTRIBUTE = "paratrace:float32_clipped"
 
 _SOFTWARE = "paratrace"
 _FLOAT32_EXACT_INT = 2**24  # integers up to this magnitude are exact in float32
+#: The largest finite float32: an EXR stores finite values beyond it as ± this (see
+#: :func:`write_exr`), never as ±inf, which in ``Z`` means a miss.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+class Float32RangeWarning(UserWarning):
+    """Finite values beyond float32's range were stored as ±:data:`FLOAT32_MAX`."""
+
+
 _PNG_END = bytes.fromhex("0000000049454e44ae426082")  # the IEND chunk that ends every PNG
 
 
@@ -193,8 +205,9 @@ def write_png(path, rgb, alpha=None) -> None:
 
 # EXR: float32 data channels
 
-def _check_channels(channels) -> tuple[list[str], np.ndarray]:
-    """Validate named (H, W) channels and stack them as float32 (H, W, C)."""
+def _check_channels(channels, clipped=None) -> tuple[list[str], np.ndarray]:
+    """Validate named (H, W) channels and stack them as float32 (H, W, C); finite values
+    beyond float32's range become ±FLOAT32_MAX, counted per channel into ``clipped``."""
     if not isinstance(channels, dict) or not channels:
         raise ValueError("channels must be a non-empty dict of name -> (H, W) array")
     names, planes, shape = [], [], None
@@ -216,7 +229,14 @@ def _check_channels(channels) -> tuple[list[str], np.ndarray]:
         elif not (np.issubdtype(values.dtype, np.floating) or values.dtype == np.bool_):
             raise ValueError(f"channel '{name}' must be real, got dtype {values.dtype}")
         names.append(name)
-        planes.append(values.astype(np.float32))
+        with np.errstate(over="ignore"):
+            plane = values.astype(np.float32)
+        over = np.isinf(plane) & np.isfinite(values)
+        if over.any():
+            plane[over] = np.copysign(FLOAT32_MAX, values[over])
+            if clipped is not None:
+                clipped[name] = int(over.sum())
+        planes.append(plane)
     return names, np.ascontiguousarray(np.stack(planes, axis=2))
 
 
@@ -228,7 +248,7 @@ def write_exr(path, channels: dict[str, np.ndarray]) -> None:
     path : str or Path
         Target file; should end in ``.exr``.
     channels : dict of str to array (H, W)
-        The channels, in the order to keep (DESIGN.md, "Image files": ``R G B A``, ``Z``,
+        The channels, in the order to keep (docs/formats.rst, "Image files": ``R G B A``, ``Z``,
         ``N.x N.y N.z``, ``uv.u uv.v``, ``surface.index``, ``stats.iterations``,
         ``stats.nodes``). Every channel is stored as 32-bit float, never as uint, so counts
         stay counts (integers must stay within 2**24) and NaN and ±inf survive.
@@ -238,6 +258,13 @@ def write_exr(path, channels: dict[str, np.ndarray]) -> None:
     OpenEXR keeps channels sorted by name; the order given is stored in the
     ``paratrace:channels`` attribute (a JSON list) and :func:`read_exr` restores it.
 
+    Values beyond float32 (a hit farther than 3.4e38, a parameter of 1e300): a *finite*
+    value whose magnitude exceeds :data:`FLOAT32_MAX` is stored as ``±FLOAT32_MAX`` (the
+    sign kept), never as ±inf, so that ``Z = inf`` still means exactly "no hit" (and ``A``
+    tells hits anyway); each file that needed it gets one :class:`Float32RangeWarning`
+    naming the channels and the number of values, and the attribute
+    ``paratrace:float32_clipped`` (JSON: channel name to count).
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -246,7 +273,8 @@ def write_exr(path, channels: dict[str, np.ndarray]) -> None:
     >>> list(read_exr(target))
     ['Z', 'uv.u']
     """
-    names, pixels = _check_channels(channels)
+    clipped: dict[str, int] = {}
+    names, pixels = _check_channels(channels, clipped)
     height, width = pixels.shape[:2]
     spec = oiio.ImageSpec(width, height, len(names), oiio.FLOAT)
     spec.channelnames = tuple(names)
@@ -257,7 +285,13 @@ def write_exr(path, channels: dict[str, np.ndarray]) -> None:
     spec.attribute("compression", "zip")
     spec.attribute("Software", _SOFTWARE)
     spec.attribute(CHANNEL_ORDER_ATTRIBUTE, json.dumps(names, allow_nan=False))
+    if clipped:
+        spec.attribute(FLOAT32_CLIPPED_ATTRIBUTE, json.dumps(clipped, allow_nan=False))
     _oiio_write(_check_target(path), spec, pixels)
+    if clipped:
+        what = ", ".join(f"{n} in '{name}'" for name, n in clipped.items())
+        warnings.warn(f"{Path(path).name}: {what} beyond float32's range (|x| > 3.4e38), "
+                      f"stored as +-{FLOAT32_MAX:.8g}", Float32RangeWarning, stacklevel=2)
 
 
 def read_exr(path) -> dict[str, np.ndarray]:

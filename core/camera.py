@@ -1,4 +1,4 @@
-"""The pinhole camera, exactly as DESIGN.md fixes it ("Camera"), and its primary rays.
+"""The pinhole camera, exactly as docs/formats.rst fixes it ("Camera"), and its primary rays.
 
 Forward ``f = normalize(look_at - position)``, right ``r = normalize(f × up)``, true up
 ``w = r × f``. Pixel (i, j), column i from the left and row j from the top, looks along
@@ -66,13 +66,131 @@ def primary_rays(camera, width: int, height: int, samples: int = 1):
     return np.asarray(camera.position, dtype=np.float64), d
 
 
+#: The camera's position and the framed box are kept within this magnitude, so that every
+#: primary ray (and the reference's interval arithmetic on it) stays finite.
+FRAMING_LIMIT = 1e300
+#: :func:`framing_box` keeps the part of the surface within this many median radii of its
+#: median point (the "finite part"); no sample surface reaches beyond 5 of them.
+FRAMING_RADII = 6.0
+
+
+def diagonal(lo, hi) -> float:
+    """``|hi - lo|`` without overflow: the length of the box's diagonal, computed scaled
+    (``inf`` only when the length itself exceeds the largest double).
+
+    Examples
+    --------
+    >>> diagonal((-1e300, 0, 0), (1e300, 0, 0))
+    2e+300
+    """
+    half = 0.5 * np.asarray(hi, dtype=np.float64) - 0.5 * np.asarray(lo, dtype=np.float64)
+    return 2.0 * _norm(half)
+
+
+def _norm(x) -> float:
+    """The Euclidean norm of a vector, scaled so that no square overflows."""
+    x = np.asarray(x, dtype=np.float64)
+    m = float(np.max(np.abs(x), initial=0.0))
+    if not 0.0 < m < math.inf:
+        return m if m == m else math.nan
+    return m * float(np.sqrt(np.sum((x / m) ** 2)))
+
+
+def framing_box(points, weights=None, cut: bool = True):
+    """The axis box of the finite part of a sampled surface, for the automatic camera.
+
+    ``points`` (n, 3) are samples of the surface (rows with a non-finite coordinate are
+    dropped: the formulas are undefined or overflow there), ``weights`` (n,) the parameter
+    area each stands for (default equal). The box is the bounding box of the finite samples
+    cut to the ball of :data:`FRAMING_RADII` median radii around the weighted median point
+    (per axis), the median radius being the weighted median distance of the samples from
+    it (only with ``cut``; :func:`tree_box` cuts only surfaces that are unbounded). A
+    compact surface lies well within that ball, so its box is its bounding box; where a
+    formula has a pole (``tan(u)``, ``1/(u - v)``, ``u**v`` at ``u = 0``) the unbounded
+    spikes are cut and the camera sees the rest. The box is finally kept within
+    ``±``:data:`FRAMING_LIMIT`. Returns ``(lo, hi)``; NaN boxes when no sample is finite.
+
+    Examples
+    --------
+    >>> u = np.linspace(0.01, 3.0, 300)
+    >>> p = np.stack([u, 0 * u, 0.1 * np.tan(u)], axis=1)      # a pole at pi/2
+    >>> lo, hi = framing_box(p)
+    >>> bool(p[:, 2].max() > 100 and -6 < lo[2] and hi[2] < 6)
+    True
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    w = np.ones(len(p)) if weights is None else np.asarray(weights, dtype=np.float64).ravel()
+    keep = np.all(np.isfinite(p), axis=1) & np.isfinite(w) & (w > 0)
+    p, w = p[keep], w[keep]
+    if len(p) == 0:
+        return np.full(3, np.nan), np.full(3, np.nan)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    centre = np.array([_weighted_median(p[:, k], w) for k in range(3)])
+    scale = float(np.max(np.abs(p - centre), initial=0.0))
+    if cut and scale > 0.0:
+        # distances computed scaled (no overflow), then the weighted median of them
+        radius = scale * _weighted_median(np.linalg.norm((p - centre) / scale, axis=1), w)
+        reach = FRAMING_RADII * radius
+        if reach > 0.0:
+            lo = np.maximum(lo, centre - reach)
+            hi = np.minimum(hi, centre + reach)
+    lo = np.clip(lo, -FRAMING_LIMIT, FRAMING_LIMIT)
+    hi = np.clip(hi, -FRAMING_LIMIT, FRAMING_LIMIT)
+    return lo, hi
+
+
+def tree_samples(tree):
+    """Samples of a surface for :func:`framing_box`, from its tree (:class:`core.tree.Tree`):
+    the centre and the four corners ``s0 ± h_u s_u ± h_v s_v`` of every leaf's
+    parallelogram (a plane is one leaf: its centre alone would be a point), each weighted by
+    a fifth of the leaf's parameter area. Returns ``(points (5L, 3), weights (5L,))``."""
+    leaf = tree.children[:, 0] < 0
+    dom = tree.domain[leaf]
+    hu = 0.5 * (dom[:, 1] - dom[:, 0])[:, None]
+    hv = 0.5 * (dom[:, 3] - dom[:, 2])[:, None]
+    ap = tree.approx[tree.leaf_index[leaf]]
+    with np.errstate(all="ignore"):
+        s0, su, sv = ap[:, 0:3], hu * ap[:, 3:6], hv * ap[:, 6:9]
+        points = np.concatenate([s0 + su + sv, s0 + su - sv, s0 - su + sv, s0 - su - sv, s0])
+    area = 4.0 * hu[:, 0] * hv[:, 0] / 5.0
+    return points, np.tile(area, 5)
+
+
+def tree_box(tree):
+    """The box the automatic camera frames for one surface (:class:`core.tree.Tree`): the
+    bounding box of its finite samples (:func:`tree_samples`) when every leaf's enclosure is
+    bounded (the surface is then bounded, however steep: ``u**v`` on [0, 3]², ``sqrt(u)``),
+    else :func:`framing_box` with the spikes cut (a leaf's slabs are unbounded exactly where
+    its values are: a pole, ``log`` at 0, an overflow)."""
+    leaf = tree.children[:, 0] < 0
+    unbounded = bool(np.any(np.isinf(tree.slabs[leaf])))       # NaN: an empty leaf
+    return framing_box(*tree_samples(tree), cut=unbounded)
+
+
+def _weighted_median(x, w) -> float:
+    order = np.argsort(x, kind="stable")
+    c = np.cumsum(w[order])
+    return float(x[order][min(int(np.searchsorted(c, 0.5 * c[-1])), len(x) - 1)])
+
+
 def framing_camera(lo, hi, fov: float = 40.0, view=(1.0, -2.0, 1.2)):
-    """A camera that sees the box ``[lo, hi]`` whole, from direction ``view``, z up."""
+    """A camera that sees the box ``[lo, hi]`` whole, from direction ``view``, z up.
+
+    Computed without overflow; a box beyond ``±``:data:`FRAMING_LIMIT` is cut to it first,
+    so that the camera's position (and every primary ray) is finite.
+
+    Examples
+    --------
+    >>> c = framing_camera((-1e300, -1, -1), (1e300, 1, 1))
+    >>> bool(np.all(np.isfinite(c.position)))
+    True
+    """
     from .scene import Camera
 
-    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
-    centre = 0.5 * (lo + hi)
-    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-300)
+    lo = np.clip(np.asarray(lo, dtype=np.float64), -FRAMING_LIMIT, FRAMING_LIMIT)
+    hi = np.clip(np.asarray(hi, dtype=np.float64), -FRAMING_LIMIT, FRAMING_LIMIT)
+    centre = 0.5 * lo + 0.5 * hi
+    radius = max(0.5 * diagonal(lo, hi), 1e-300)
     v = np.asarray(view, dtype=np.float64)
     v /= np.linalg.norm(v)
     dist = 1.1 * radius / math.sin(math.radians(fov) / 2.0)

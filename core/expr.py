@@ -12,7 +12,7 @@ a shared expression graph (a DAG):
   it is;
 * integer exponents become ``pown`` so that even powers stay non-negative in intervals.
 
-Only a small whitelist of syntax is accepted (see :data:`FUNCTIONS` and DESIGN.md); anything
+Only a small whitelist of syntax is accepted (see :data:`FUNCTIONS` and docs/formats.rst); anything
 else raises :class:`FormulaError` naming the field, the column and the offending text.
 
 Examples
@@ -267,7 +267,7 @@ class Graph:
 
     # -- parsing --------------------------------------------------------------------------
     def define(self, name: str, text: str, *, field: str | None = None) -> int:
-        """Parse a helper definition (DESIGN.md ``[defs]``) usable in later formulas."""
+        """Parse a helper definition (docs/formats.rst ``[defs]``) usable in later formulas."""
         field = field or f"defs.{name}"
         if not name.isidentifier() or name in FUNCTIONS or name in CONSTANTS \
                 or name in ("u", "v") or name in self.params:

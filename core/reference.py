@@ -55,6 +55,18 @@ proven with outward-rounded interval arithmetic, under the contract of the inter
 (values enclose every defined value; derivatives satisfy the mean value inclusion where
 ``flag == 0``).
 
+"Defined" is the convention of README ("What you can rely on") and of the interval kernels:
+every operation of the formulas is defined at (u, v), with IEEE 1788's domains (``sqrt``
+x ≥ 0, ``log`` x > 0, ``asin``/``acos`` |x| ≤ 1, ``pow`` x > 0 or x = 0 < y, no division by
+0, no pole of ``tan``). The set D of such points keeps the edges where the formulas are
+still defined (``sqrt(u)`` at u = 0) and nothing else: no limit is taken. A box where some
+point is undefined still has values that enclose every defined value, so it is pruned only
+when no defined point of it can meet the ray, and a root is only proven on a box where
+every point is defined (``flag == 0``); a root within rounding of an edge of D is therefore
+UNDECIDED (``REASON_BOUNDARY``, ``REASON_WIDTH``), never a HIT or a MISS by guesswork.
+Values beyond the range of doubles (``exp(exp(u))``) are enclosed as ``[..., inf]``: sound,
+but a root there cannot be proven.
+
 ``MISS`` (0)
     There is no intersection. ``t_lo = t_hi = inf``, ``u = v = nan``.
 ``HIT`` (1)

@@ -10,7 +10,7 @@ surfaces with ``mirror > 0`` (up to ``max_bounces``), several samples per pixel 
 
 Surfaces are two-sided: the normal is turned to face the ray, and the back side has its own
 colour (:attr:`core.scene.PlacedSurface.back`). A scene without lights gets one headlight
-beside the camera, without shadows (DESIGN.md).
+beside the camera, without shadows (docs/formats.rst).
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ class Prepared:
 
 @dataclass
 class Image:
-    """A rendered image with its per-pixel data (the AOVs of DESIGN.md "Image files")."""
+    """A rendered image with its per-pixel data (the AOVs of docs/formats.rst "Image files")."""
 
     rgb: np.ndarray            # (H, W, 3) linear colour
     alpha: np.ndarray          # (H, W) fraction of primary rays that hit
@@ -69,7 +69,7 @@ class Image:
     stats: dict = field(default_factory=dict)
 
     def channels(self) -> dict[str, np.ndarray]:
-        """The EXR channels of DESIGN.md, in order."""
+        """The EXR channels of docs/formats.rst, in order."""
         return {"R": self.rgb[..., 0], "G": self.rgb[..., 1], "B": self.rgb[..., 2],
                 "A": self.alpha, "Z": self.depth,
                 "N.x": self.normal[..., 0], "N.y": self.normal[..., 1],

@@ -1,6 +1,6 @@
 """Surface files (TOML): formulas, parameter domain, parameters, helper definitions, camera.
 
-The format is fixed in DESIGN.md ("Surface files").  A surface file is read with
+The format is fixed in docs/formats.rst ("Surface files").  A surface file is read with
 :mod:`tomllib`, validated field by field, and its formulas are parsed into one shared
 expression graph (:mod:`core.expr`).  Every problem raises :class:`SceneError` (or
 :class:`core.expr.FormulaError`) whose text is one line naming the file and the field.
@@ -51,7 +51,7 @@ class SceneError(ValueError):
 
 @dataclass(frozen=True)
 class Param:
-    """A named surface parameter (DESIGN.md ``[params]``), tunable in the GUI."""
+    """A named surface parameter (docs/formats.rst ``[params]``), tunable in the GUI."""
 
     value: float
     min: float
@@ -60,7 +60,7 @@ class Param:
 
 @dataclass(frozen=True)
 class Camera:
-    """A pinhole camera as DESIGN.md fixes it ("Camera"); ``fov`` is vertical, in degrees."""
+    """A pinhole camera as docs/formats.rst fixes it ("Camera"); ``fov`` is vertical, in degrees."""
 
     position: tuple[float, float, float]
     look_at: tuple[float, float, float]
@@ -187,7 +187,7 @@ def read_toml(path: Path) -> dict:
 
 
 def load_surface(name_or_path: str | Path) -> Surface:
-    """Load a surface file (DESIGN.md "Surface files") or a sample surface by name."""
+    """Load a surface file (docs/formats.rst "Surface files") or a sample surface by name."""
     path = resolve(name_or_path)
     return surface_from_dict(read_toml(path), source=str(path))
 
@@ -232,7 +232,7 @@ def check_keys(table: dict, allowed, *, source=None, prefix: str = "") -> None:
 
 
 def constant(value, field_name: str, source=None, side: str = "value") -> float:
-    """A number, or a formula of constants such as ``"5*pi"`` (DESIGN.md): its nearest
+    """A number, or a formula of constants such as ``"5*pi"`` (docs/formats.rst): its nearest
     double, or with ``side = "lo"``/``"hi"`` the lower/upper bound of its enclosure."""
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise SceneError(f"expected a number or a constant formula, got {value!r}",
@@ -337,7 +337,7 @@ DEFAULT_VIEW = (1.0, -2.0, 1.2)
 
 @dataclass(frozen=True)
 class RenderSettings:
-    """The ``[render]`` table (DESIGN.md "Scene files")."""
+    """The ``[render]`` table (docs/formats.rst "Scene files")."""
 
     width: int = 640
     height: int = 480
@@ -377,7 +377,7 @@ class PlacedSurface:
 
 @dataclass
 class Scene:
-    """Surfaces, lights, a camera and render settings (DESIGN.md "Scene files").
+    """Surfaces, lights, a camera and render settings (docs/formats.rst "Scene files").
 
     A surface file or a sample name is a scene too: its own camera (or one that frames it
     from :data:`DEFAULT_VIEW`), one light near the camera without shadows.

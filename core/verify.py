@@ -8,9 +8,15 @@ proves its answers. Per ray, over all surfaces of the scene:
 * **false hit** — the reference proves there is no hit, the tracer reports one;
 * **wrong depth** — both hit, but the tracer's t lies outside the reference's certified
   enclosure ``[t_lo, t_hi]`` of the nearest hit by more than ``depth_tolerance`` times the
-  scene's size (a farther root, the grazing-ray trap of DESIGN.md);
+  scene's size (a farther root, the grazing-ray trap of docs/method.rst);
 * **undecided** — the reference could not decide (an exactly tangent ray, a ray through a
-  pole or a seam): not judged, counted.
+  pole or a seam, a root on the edge of the set where the formulas are defined): not
+  judged, counted.
+
+The verdict: **passed** when no ray is missed, false or at a wrong depth *and* at most
+:data:`UNDECIDED_SHARE` of the rays are undecided; with no failing ray but more undecided
+rays than that, the check is **inconclusive** (``passed`` is False, ``verdict`` says why):
+a picture that the reference could mostly not judge has not been verified.
 
 The normal error is the angle between the tracer's normal and the surface normal at the
 reference's (u, v), both taken as lines (the surfaces are two-sided), over rays where both
@@ -28,10 +34,13 @@ import numpy as np
 from .camera import primary_rays
 from .reference import HIT, MISS, UNDECIDED, ReferenceOptions, reference_trace
 from .render import nearest
+from .scene import SceneError
 
 #: A depth counts as right within this share of the scene's size (beyond the certified
 #: enclosure of the reference).
 DEPTH_TOLERANCE = 1e-9
+#: Largest share of undecided rays (over all rays) with which a verify can pass.
+UNDECIDED_SHARE = 0.02
 
 
 @dataclass
@@ -116,10 +125,19 @@ def judge(prep, fast: Fast, ref: Reference, width: int) -> dict:
     err[both] = np.abs(fast.t[both] - 0.5 * (ref.t_lo[both] + ref.t_hi[both])) / prep.size
     err[err <= DEPTH_TOLERANCE] = 0.0            # right within the tolerance: exact
     err[missed | false_hit] = 1.0
+    undecided = int((ref.status == UNDECIDED).sum())
+    if bad.size:
+        verdict = "failed"
+    elif undecided > UNDECIDED_SHARE * n:
+        verdict = "inconclusive"
+    else:
+        verdict = "passed"
     return {
         "rays": n, "hits": int(proven_hit.sum()), "missed": int(missed.sum()),
         "false_hits": int(false_hit.sum()), "wrong_depth": int(wrong.sum()),
-        "undecided": int((ref.status == UNDECIDED).sum()),
+        "undecided": undecided,
+        "undecided_share": undecided / n if n else 0.0,
+        "undecided_share_max": UNDECIDED_SHARE,
         "depth_error_max": depth_err,
         "depth_error_max_relative": depth_err / prep.size,
         "depth_excess_max": float(excess.max(initial=0.0)),
@@ -127,7 +145,8 @@ def judge(prep, fast: Fast, ref: Reference, width: int) -> dict:
         "newton_iterations_per_hit": float(hit_iterations.mean()) if fast_hit.any() else 0.0,
         "error_mean": float(err.mean()) if n else 0.0,
         "pixels": [(int(i % width), int(i // width), str(kinds[i])) for i in bad[:20]],
-        "passed": bool(not bad.size),
+        "passed": verdict == "passed",
+        "verdict": verdict,
     }
 
 
@@ -135,12 +154,21 @@ def verify(prep, width: int, height: int, reference_options: ReferenceOptions | 
            progress=None) -> dict:
     """Compare the tracer with the reference on the primary rays of a prepared scene.
 
-    Returns the statistics of DESIGN.md's ``verify --json`` (``missed``, ``false_hits``,
+    Returns the statistics of docs/formats.rst's ``verify --json`` (``missed``, ``false_hits``,
     ``depth_error_max``, ``normal_error_deg_max``) and more, with ``pixels`` listing up to 20
-    failing pixels ``(column, row, kind)``.
+    failing pixels ``(column, row, kind)``, ``verdict`` (``"passed"``, ``"failed"`` or
+    ``"inconclusive"``, see the module docstring) and ``passed``.
+
+    Raises
+    ------
+    core.scene.SceneError
+        When the camera's rays are not finite (a camera beyond the range of doubles).
     """
     origin, dirs = primary_rays(prep.camera, width, height)
     d = np.ascontiguousarray(dirs.reshape(-1, 3))
+    if not (np.all(np.isfinite(origin)) and np.all(np.isfinite(d))):
+        raise SceneError(f"camera: its rays are not finite (position {prep.camera.position}, "
+                         f"look_at {prep.camera.look_at}): move it within 1e300 of the origin")
     fast = fast_hits(prep, origin, d)
     ref = reference_hits(prep, origin, d, reference_options, progress)
     out = {"scene": prep.scene.name, "width": width, "height": height}

@@ -785,3 +785,84 @@ def test_rain_drop_seen_along_its_axis_has_no_crack_at_the_seam():
     img = rendered(prep, 49, 37)
     assert np.all(img.surface_index[18, 15:34] >= 0)
     verified(prep, 49, 37)
+
+
+# -- undefined regions, overflow, infinite derivatives at edges (issue 11) ---------------
+# The surface is s(u, v) on the set D where every operation of its formulas is defined
+# (README, "What you can rely on"). Graphs z = f(u, v) over x = u, y = v make D visible:
+# a ray straight down at (x0, y0) meets the surface exactly when (x0, y0) is in D, at
+# t = z0 - f(x0, y0). The tracer's side of these cases is in tests/test_undefined.py.
+
+def _pow(a, b):
+    """IEEE 1788 pow: a > 0, or a = 0 < b."""
+    with np.errstate(all="ignore"):
+        return np.where((a > 0) | ((a == 0) & (b > 0)), np.abs(a) ** b, np.nan)
+
+
+#: The issue's surfaces: (u range, v range, z formula, the same z for numpy).
+ISSUE_SURFACES = [
+    ((-1, 1), (-1, 1), "sqrt(u)", lambda u, v: np.sqrt(u)),
+    ((-1, 1), (-1, 1), "u**v", _pow),
+    ((0, 3), (-1, 1), "0.3*log(cos(u))", lambda u, v: 0.3 * np.log(np.cos(u))),
+    ((0, 1), (-1, 1), "asin(2*u)", lambda u, v: np.arcsin(2 * u)),
+    ((0, 10), (-1, 1), "exp(exp(u))", lambda u, v: np.exp(np.exp(u))),
+    ((0, 3), (0, 3), "0.05/(u - v)", lambda u, v: 0.05 / (u - v)),
+    ((0, 3), (0, 3), "0.1*tan(u)", lambda u, v: 0.1 * np.tan(u)),
+]
+
+
+def _family(seed: int = 11) -> list:
+    """A generated family like the issue's surfaces, over [-1, 1]^2: an edge of sqrt along a
+    slanted line and of acos (infinite derivatives there, undefined beyond), a region where
+    log is undefined (falling to -inf at its edge), a double exponential that overflows
+    doubles part of the way, a line pole and tan's poles. Coefficients drawn from a seeded
+    generator, rounded to 3 digits (exact formula text)."""
+    rng = np.random.default_rng(seed)
+    a, b, c = (round(float(x), 3) for x in rng.uniform(0.2, 0.6, 3))
+    e = round(float(rng.uniform(7.0, 9.0)), 3)
+    full = (-1, 1)
+    return [
+        (full, full, f"{c}*sqrt(u - {a}*v - {b})", lambda u, v: c * np.sqrt(u - a * v - b)),
+        (full, full, f"{c}*acos(u + {a}*v)", lambda u, v: c * np.arccos(u + a * v)),
+        (full, full, f"{c}*log(1 - u*u - {b}*v)", lambda u, v: c * np.log(1 - u * u - b * v)),
+        ((0, 1), full, f"exp(exp({e}*u))", lambda u, v: np.exp(np.exp(e * u))),
+        (full, full, f"{c}/(u - {a}*v)", lambda u, v: c / (u - a * v)),
+        (full, full, f"{0.1 * c:.4g}*tan({e / 2:.4g}*u)",
+         lambda u, v: float(f"{0.1 * c:.4g}") * np.tan(float(f"{e / 2:.4g}") * u)),
+    ]
+
+
+FAMILY = _family()
+
+
+def graph(u, v, z, f=None) -> Surface:
+    """The graph x = u, y = v, z = z(u, v) over u × v."""
+    return Surface.from_formulas("u", "v", z, u=u, v=v, name=f"z = {z}")
+
+
+@pytest.mark.parametrize("case", ISSUE_SURFACES + FAMILY, ids=lambda c: c[2])
+def test_the_reference_sees_exactly_where_the_formulas_are_defined(case):
+    """Vertical rays down onto a graph at a grid of (x0, y0) (no grid point exactly on an
+    edge or a pole): where z(x0, y0) is defined and finite the reference proves the hit at
+    t = z0 - z (or is undecided), where it is undefined (or overflows, or lies above the
+    ray's origin) it proves a miss (or is undecided); never the other way round. At most a
+    quarter of the rays are undecided (those within rounding of an edge, where the
+    derivatives are infinite, and of a pole)."""
+    u, v, z, f = case
+    s = graph(u, v, z)
+    x0, y0 = np.meshgrid(np.linspace(u[0], u[1], 23)[1:-1] + 1e-3 * math.pi,
+                         np.linspace(v[0], v[1], 17)[1:-1] + 1e-3 * math.e)
+    x0, y0 = x0.ravel(), y0.ravel()
+    z0 = 50.0
+    with np.errstate(all="ignore"):
+        depth = z0 - f(x0, y0)
+    exists = np.isfinite(depth) & (depth >= 0)
+    o = np.stack([x0, y0, np.full_like(x0, z0)], axis=1)
+    ref = reference_trace(s, None, None, o, np.tile([0.0, 0.0, -1.0], (len(o), 1)))
+    hit, miss = ref.status == HIT, ref.status == MISS
+    assert not np.any(hit & ~exists), np.flatnonzero(hit & ~exists)
+    assert not np.any(miss & exists), np.flatnonzero(miss & exists)
+    tol = 1e-9 * np.maximum(1.0, np.abs(depth[hit]))
+    assert np.all((ref.t_lo[hit] - tol <= depth[hit]) & (depth[hit] <= ref.t_hi[hit] + tol))
+    assert (ref.status == UNDECIDED).mean() <= 0.25
+    assert hit.any() and (miss.any() or exists.all())
