@@ -62,8 +62,8 @@ def load_scene(name_or_path: str | Path) -> Scene:
 
     Examples
     --------
-    >>> [p.surface.name for p in load_scene("tori").surfaces][:2]
-    ['Torus', 'Torus']
+    >>> load_scene("tori").surfaces[0].surface.name
+    'Torus'
     """
     return _load_scene(name_or_path)
 

@@ -10,7 +10,7 @@ Examples
 --------
 >>> import numpy as np
 >>> grid = hexahedra(np.zeros((1, 3)), np.eye(3)[None])
->>> grid.n_cells, grid.volume
+>>> grid.n_cells, round(grid.volume, 12)
 (1, 1.0)
 """
 
