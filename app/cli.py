@@ -21,6 +21,7 @@ from .. import __version__
 from ..core.config import ENCLOSURES, TraceOptions, TreeOptions
 from ..core.expr import FormulaError, Graph, printable
 from ..core.scene import SceneError, Surface, load_surface, resolve, sample_names
+from . import files
 from .files import atomic_output, json_text, remove_temporaries, together
 from .limits import MAX_SAMPLES, check_memory, default_max_memory, memory_needed, parse_bytes
 
@@ -851,6 +852,8 @@ def _on_signal(signum, frame):
     if _signalled[0]:
         return
     _signalled[0] = signum
+    if files.committing[0]:            # the outputs are being renamed: all of them, then stop
+        return
     raise Interrupted(signum)
 
 
@@ -882,35 +885,43 @@ def _interrupt_of(err: BaseException) -> int:
     return _signalled[0]
 
 
-def _interrupted(signum: int) -> int:
+def _interrupted(signum: int, installed_before: int = 0) -> int:
     remove_temporaries()
     name = signal.Signals(signum).name
-    print(f"paratrace: interrupted by {name}: stopped; output files left as they were",
-          file=sys.stderr)
+    written = files.installed[installed_before:]
+    what = f"after writing {', '.join(map(str, written))}" if written else \
+        "output files left as they were"
+    if sys.stderr.isatty():
+        print("\r\033[K", end="", file=sys.stderr)   # over a progress bar's line
+    print(printable(f"paratrace: interrupted by {name}: stopped; {what}"), file=sys.stderr)
     return 128 + signum
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     previous = _install_signal_handlers()
+    before = len(files.installed)
     try:
-        return _main(argv)
+        rc = _main(argv, before)
+        if _signalled[0] and rc < 128:     # a signal deferred while outputs were renamed
+            return _interrupted(_signalled[0], before)
+        return rc
     except BaseException as err:       # an interrupt that came during the error handling
         signum = _interrupt_of(err)
         if not signum:
             raise
-        return _interrupted(signum)
+        return _interrupted(signum, before)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
 
 
-def _main(argv: list[str]) -> int:
+def _main(argv: list[str], before: int) -> int:
     try:
         args = build_parser().parse_args(_join_pairs(argv))
         return args.run(args)
     except KeyboardInterrupt as err:
-        return _interrupted(_interrupt_of(err))
+        return _interrupted(_interrupt_of(err), before)
     except UsageError as err:
         print(printable(str(err)), file=sys.stderr)
     except (FormulaError, SceneError) as err:
@@ -920,13 +931,13 @@ def _main(argv: list[str]) -> int:
         return 1
     except OSError as err:             # an output file that cannot be written
         if _interrupt_of(err):
-            return _interrupted(_interrupt_of(err))
+            return _interrupted(_interrupt_of(err), before)
         print(printable(f"paratrace: {err}"), file=sys.stderr)
     except Exception as err:
         signum = _interrupt_of(err)
         if not signum:
             raise
-        return _interrupted(signum)
+        return _interrupted(signum, before)
     return 2
 
 

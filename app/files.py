@@ -35,6 +35,11 @@ _LIVE: set[Path] = set()
 #: The :class:`Outputs` of the innermost :func:`together` block, if any.
 _CURRENT: contextvars.ContextVar[Outputs | None] = contextvars.ContextVar("outputs",
                                                                           default=None)
+#: Every target this process has replaced or written through, in order.
+installed: list[Path] = []
+#: True while :meth:`Outputs.commit` renames: a signal handler should wait for the end
+#: (``app.cli`` does), so that the outputs are all renamed or none.
+committing = [False]
 
 
 def remove_temporaries() -> list[Path]:
@@ -133,10 +138,11 @@ class _Entry:
             with open(self.tmp, "rb") as src, open(self.target, "wb") as dst:
                 shutil.copyfileobj(src, dst)
             self.discard()
-            return
-        os.replace(self.tmp, self.real)
-        _LIVE.discard(self.tmp)
-        _fsync_folder(self.real.parent)
+        else:
+            os.replace(self.tmp, self.real)
+            _LIVE.discard(self.tmp)
+            _fsync_folder(self.real.parent)
+        installed.append(self.target)
 
 
 def _check_complete(f, entry: _Entry) -> None:
@@ -208,6 +214,7 @@ class Outputs:
         one fails."""
         done: list[_Entry] = []
         entries = list(self._entries)
+        committing[0] = True
         try:
             for e in entries:
                 if e.written:
@@ -221,6 +228,8 @@ class Outputs:
             wrote = ", ".join(str(e.target) for e in done) or "none"
             raise type(err)(f"cannot write '{rest[0]}': {_reason(err)} (written: {wrote}; "
                             f"not written: {', '.join(rest)})") from None
+        finally:
+            committing[0] = False
 
     def discard(self) -> None:
         """Remove every temporary; no target is touched."""

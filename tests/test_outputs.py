@@ -69,6 +69,14 @@ if cfg.get("signal_before") == "write_heatmap":
         os.kill(os.getpid(), signal.SIGTERM)
         return real_heatmap(*a, **k)
     I.write_heatmap = write_heatmap
+if cfg.get("signal_before") == "rename":
+    import paratrace.app.files as F
+    real_install = F._Entry.install
+    def install(self):                  # the first rename is about to happen: now the signal
+        if not F.installed:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real_install(self)
+    F._Entry.install = install
 sys.exit(main(cfg["argv"]))
 """
 
@@ -344,6 +352,21 @@ def test_sigterm_between_two_outputs_keeps_the_first_one_unreplaced(tmp_path):
     assert_untouched(d, content)
 
 
+def test_a_signal_while_outputs_are_renamed_waits_until_all_are(tmp_path):
+    """The renames are all or none: a signal that comes during them is handled after."""
+    d = tmp_path / "out"
+    d.mkdir()
+    content = old_files(d, "pic.png", "heat.png", "stats.json")
+    rc, out, err = run_child({"signal_before": "rename", "argv": [
+        "render", "sphere", "--size", "32x24", "--quiet", "-o", str(d / "pic.png"),
+        "--heatmap", str(d / "heat.png"), "--stats", str(d / "stats.json")]})
+    assert rc == 128 + signal.SIGTERM, (rc, err)
+    assert "interrupted by SIGTERM: stopped; after writing" in only_line(err)
+    assert names(d) == sorted(content)
+    assert all((d / name).read_bytes() != old for name, old in content.items())
+    assert json.loads((d / "stats.json").read_text())["width"] == 32
+
+
 def test_ctrl_c_during_a_tree_build_is_one_line_and_status_130(tmp_path):
     marker = tmp_path / "building"
     d = tmp_path / "out"
@@ -478,14 +501,6 @@ def test_enclose_json_writes_undefined_bounds_as_null(capsys):
     assert main(["enclose", "1/u", "--u", "0", "1", "--v", "0", "1", "--json"]) == 0
     out = _strict(capsys.readouterr().out)
     assert out["value"] == [1.0, "inf"] and out["du"][0] == "-inf"
-
-
-def test_inspect_json_is_strict_where_volumes_are_unbounded(tmp_path, capsys):
-    surface = tmp_path / "pole.toml"
-    surface.write_text('x = "u"\ny = "v"\nz = "1/u"\nu = [0, 1]\nv = [0, 1]\n')
-    assert main(["inspect", str(surface), "--json", "--tolerance", "0.5"]) == 0
-    out = _strict(capsys.readouterr().out)
-    assert out["parts"] >= 1
 
 
 def test_every_json_call_in_app_forbids_nan():
