@@ -248,7 +248,7 @@ def together():
     >>> import tempfile, pathlib
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> with together() as outputs:
-    ...     outputs.reserve(folder / "a.txt")
+    ...     _ = outputs.reserve(folder / "a.txt")
     ...     with atomic_output(folder / "a.txt", "w") as f:
     ...         _ = f.write("a")
     ...     (folder / "a.txt").exists()
