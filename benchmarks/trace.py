@@ -10,10 +10,12 @@ per second per thread are compared with paratrace's on one thread.
 For each surface, with the camera of its sample file, all primary rays of the image are
 intersected (no shading) with paratrace's tree on 1 and on 2 threads, and with Embree's BVH
 over an N×N (u, v) grid of the same surface (2·N² triangles, built once, single-threaded
-``rtcIntersect1M`` through embreex), in the same run. Reported: rays per second, the ratio
-to Embree, Newton iterations per hit ray, nodes visited per ray, failures and retries, and
-where paratrace's time goes (tree build against tracing; tracing split by a run with the
-Newton iterations capped at one step, which keeps the traversal).
+``rtcIntersect1M`` through embreex), in the same run. Reported: rays per second, the ratios
+to Embree on 1 and 2 threads, Newton iterations per hit ray, nodes visited per ray and
+failures; then where paratrace's time goes on one thread (:func:`where_the_time_goes`):
+traversal, Newton, one-root proofs and retries (rays that retry, sub-parts per retried ray,
+time per retried ray), shading of a render pass, and the rates of hit rays and of miss rays
+traced apart.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import numpy as np
 from paratrace.core.camera import primary_rays
 from paratrace.core.config import TraceOptions, TreeOptions
 from paratrace.core.intersect import FAILURES, ITERATIONS, NODES, RETRIES, trace
-from paratrace.core.render import prepare
+from paratrace.core.render import prepare, render
 from paratrace.core.scene import load_scene
 
 
@@ -118,6 +120,41 @@ parametric {{
     return w * h / sec, sec
 
 
+def _share(part, whole):
+    return f"{100 * max(0.0, part) / whole:5.0f}%" if whole > 0 else "    -"
+
+
+def where_the_time_goes(tree, kern, o, d, repeat, full_seconds, hits, counts):
+    """One thread: the trace time split by runs that switch stages off, plus hit/miss rates.
+
+    traversal = a run with one Newton step per leaf and no retries (the traversal and the
+    start); Newton = a run without the one-root proofs and retries, less the traversal;
+    proofs + retries = the full run less that. Retried rays, their sub-parts and the time per
+    retried ray come from the same runs."""
+    one = replace(TraceOptions(), max_iterations=1, retry_depth=0)
+    bare = replace(TraceOptions(), retry_depth=0)
+    sec_one, _ = best_of(repeat, trace, tree, kern, o[None], d, options=one)
+    sec_bare, _ = best_of(repeat, trace, tree, kern, o[None], d, options=bare)
+    hit = np.isfinite(hits[:, 0])
+    retried = counts[:, RETRIES] > 0
+    rates = []
+    for sel in (hit, ~hit):
+        if sel.any():
+            sec, _ = best_of(repeat, trace, tree, kern, o[None], np.ascontiguousarray(d[sel]))
+            rates.append(sel.sum() / sec)
+        else:
+            rates.append(float("nan"))
+    n_retried = int(retried.sum())
+    return {
+        "traversal": sec_one, "newton": sec_bare - sec_one,
+        "proofs_retries": full_seconds - sec_bare,
+        "retried_rays": n_retried,
+        "subparts_per_retried": counts[retried, RETRIES].mean() if n_retried else 0.0,
+        "us_per_retried": 1e6 * (full_seconds - sec_bare) / n_retried if n_retried else 0.0,
+        "hit_rate": rates[0], "miss_rate": rates[1],
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--surfaces", nargs="+", default=["torus", "raindrop", "cycloid"])
@@ -132,9 +169,9 @@ def main(argv=None) -> int:
     print(f"primary rays at {w}x{h}, best of {args.repeat}; numba threads available: "
           f"{threads}")
     head = (f"{'surface':9s} {'tol':>5s} {'leaves':>7s} {'build s':>7s} {'1 thr Mr/s':>10s} "
-            f"{'2 thr Mr/s':>10s} {'Embree Mr/s':>11s} {'2thr/Emb':>8s} {'it/hit':>6s} "
-            f"{'nodes/ray':>9s} {'fail/ray':>8s} {'retry/ray':>9s} {'newton %':>8s}")
-    print(head)
+            f"{'2 thr Mr/s':>10s} {'Embree Mr/s':>11s} {'1thr/Emb':>8s} {'2thr/Emb':>8s} "
+            f"{'it/hit':>6s} {'nodes/ray':>9s} {'fail/ray':>8s}")
+    rows, split = [], []
     for name in args.surfaces:
         scene = load_scene(name)
         surface = scene.surfaces[0].surface
@@ -149,33 +186,50 @@ def main(argv=None) -> int:
                 numba.set_num_threads(nt)
                 sec, (hits, counts) = best_of(args.repeat, trace, tree, kern, o[None], d)
                 rates.append(len(d) / sec)
-            # traversal alone: one Newton step per leaf (the rays then mostly miss)
-            one = replace(TraceOptions(), max_iterations=1, retry_depth=0)
-            sec1, _ = best_of(args.repeat, trace, tree, kern, o[None], d, options=one)
-            sec_full = len(d) / rates[-1]
+            numba.set_num_threads(1)
+            parts = where_the_time_goes(tree, kern, o, d, args.repeat, len(d) / rates[0],
+                                        hits, counts)
+            # shading: a render pass of the scene at this size, less its tracing
+            _, stats = render(prep, w, h)
+            numba.set_num_threads(threads)
             hit = np.isfinite(hits[:, 0])
             it_hit = counts[hit, ITERATIONS].mean() if hit.any() else 0.0
             emb = embree_rays_per_second(surface, o, d, args.mesh, args.repeat)
             emb_rate = emb[0] if emb else float("nan")
-            print(f"{name:9s} {tol:5.3f} {tree.leaves:7d} {prep.build_seconds:7.3f} "
-                  f"{rates[0] / 1e6:10.3f} {rates[-1] / 1e6:10.3f} {emb_rate / 1e6:11.3f} "
-                  f"{rates[-1] / emb_rate:8.3f} {it_hit:6.2f} "
-                  f"{counts[:, NODES].mean():9.1f} {counts[:, FAILURES].mean():8.4f} "
-                  f"{counts[:, RETRIES].mean():9.4f} "
-                  f"{100 * max(0.0, 1 - sec1 / sec_full):8.0f}")
+            rows.append(f"{name:9s} {tol:5.3f} {tree.leaves:7d} {prep.build_seconds:7.3f} "
+                        f"{rates[0] / 1e6:10.3f} {rates[-1] / 1e6:10.3f} {emb_rate / 1e6:11.3f} "
+                        f"{rates[0] / emb_rate:8.3f} {rates[-1] / emb_rate:8.3f} {it_hit:6.2f} "
+                        f"{counts[:, NODES].mean():9.1f} {counts[:, FAILURES].mean():8.4f}")
+            full = len(d) / rates[0]
+            shade = max(0.0, stats["render_seconds"] - stats["trace_seconds"])
+            split.append(
+                f"{name:9s} {_share(parts['traversal'], full)} {_share(parts['newton'], full)} "
+                f"{_share(parts['proofs_retries'], full)} "
+                f"{parts['retried_rays']:7d} {100 * parts['retried_rays'] / len(d):6.2f}% "
+                f"{parts['subparts_per_retried']:8.1f} {parts['us_per_retried']:8.1f} "
+                f"{_share(shade, stats['render_seconds'])} "
+                f"{parts['hit_rate'] / 1e6:8.3f} {parts['miss_rate'] / 1e6:8.3f}")
             if emb:
-                print(f"{'':9s} Embree {args.mesh}x{args.mesh} grid: {emb[1]} hits "
-                      f"(paratrace {int(hit.sum())}), BVH build {emb[2]:.3f} s")
+                rows.append(f"{'':9s} Embree {args.mesh}x{args.mesh} grid: {emb[1]} hits "
+                            f"(paratrace {int(hit.sum())}), BVH build {emb[2]:.3f} s")
             if args.pov and tol == args.tolerances[0]:
                 pw, ph = (int(x) for x in args.pov.split("x"))
                 pov = povray_rays_per_second(scene, prep, pw, ph)
                 if pov:
-                    print(f"{'':9s} POV-Ray 3.7 parametric at {pw}x{ph}, 1 thread: "
-                          f"{pov[0]:.0f} rays/s ({pov[1]:.1f} s); paratrace 1 thread / "
-                          f"POV-Ray = {rates[0] / pov[0]:.0f}x")
-    numba.set_num_threads(threads)
-    print("newton %: share of the 2-thread trace time beyond a one-step run (Newton + "
-          "retries); the rest is traversal and the start")
+                    rows.append(f"{'':9s} POV-Ray 3.7 parametric at {pw}x{ph}, 1 thread: "
+                                f"{pov[0]:.0f} rays/s ({pov[1]:.1f} s); paratrace 1 thread / "
+                                f"POV-Ray = {rates[0] / pov[0]:.0f}x")
+    print(head)
+    print("\n".join(rows))
+    print()
+    print("where the time goes (1 thread; shares of the trace time, shading of a render pass):")
+    print(f"{'surface':9s} {'trav':>6s} {'newton':>6s} {'proofs':>6s} {'retried':>7s} "
+          f"{'rays':>7s} {'sub/ray':>8s} {'us/ray':>8s} {'shade':>6s} {'hit Mr/s':>8s} "
+          f"{'miss Mr/s':>8s}")
+    print("\n".join(split))
+    print("trav: traversal and start (one Newton step, no retries); newton: Newton beyond it; "
+          "proofs: one-root proofs and retries; retried: rays that split a leaf, sub/ray: "
+          "sub-parts enclosed per such ray, us/ray: proof+retry time per such ray")
     return 0
 
 

@@ -126,17 +126,23 @@ class TraceOptions(_Options):
         A hit is converged when the residual ``|s(u,v) - o - t d|`` (max norm) is at most this
         times ``(size + |s|)``, size the surface's size: relative 1e-12 by default.
     retry_depth : int
-        Where Newton fails in a leaf the ray's enclosure test could not exclude, the leaf's
-        domain is split for this ray (quarters, enclosed afresh) down to this many levels, and
-        Newton restarts in every sub-part the ray enters — so that a grazing ray never settles
-        on a farther root (DESIGN.md "Intersection"). 0 turns retries off.
+        Where Newton fails in a leaf the ray's enclosure test could not exclude, or its hit is
+        not provably the leaf's only root, the leaf's domain is split for this ray (quarters,
+        nearest first, tested against the leaf's stored enclosure before they are enclosed
+        afresh) down to this many levels, and Newton restarts in every sub-part the ray may
+        meet — so that a grazing ray never settles on a farther root. Deep splits are rare
+        (a near-double root at a tangency, a ray along a line of the surface) and cheap,
+        with at most 256 sub-parts per leaf visit and no deeper than 3 where a derivative is
+        unbounded; 8 resolves roots 1e-9 apart in depth that 3 misses, and the Whitney
+        umbrella's handle seen end-on to 1e-9 (``tests/test_hard_cases.py``). 0 turns
+        retries off.
     slab_pad : float
         Relative padding of the slabs in the ray test, covering the rounding of m·o.
     """
 
     max_iterations: int = 10
     newton_tolerance: float = 1e-12
-    retry_depth: int = 3
+    retry_depth: int = 8
     slab_pad: float = 1e-12
 
     def __post_init__(self):

@@ -33,7 +33,7 @@ from numba import prange, types
 
 from . import enclosure as enc
 from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
-from .interval import iadd, idiv, imul, isub
+from .ray_bounds import ray_entry, regular, regular_bounds
 
 #: Rays per parallel work item (its stacks are allocated once).
 CHUNK = 64
@@ -46,6 +46,11 @@ RETRY_STACK = 64
 #: Newton steps in a retried sub-part, as a multiple of ``max_iterations``: near a tangency
 #: the root is double and the iteration converges only linearly.
 RETRY_ITERATIONS = 3
+#: Retry depth for sub-parts where a derivative is unbounded or a formula undefined (no
+#: uniqueness proof can succeed there: splitting deeper only multiplies the work).
+SINGULAR_RETRY_DEPTH = 3
+#: Most sub-parts one retry encloses (a bound on the work of any single leaf visit).
+RETRY_BUDGET = 256
 #: How far (in leaf widths) Newton's iterate may leave its leaf before it is drawn back.
 MARGIN = 0.5
 
@@ -57,6 +62,11 @@ ITERATIONS, NODES, RETRIES, FAILURES = 0, 1, 2, 3
 COUNT_FIELDS = 4
 
 _JIT = {"cache": True, "error_model": "numpy"}
+#: The zero interval vector (S_u = S_v = 0 turns a mean value test into a box test).
+_ZERO = np.zeros(6)
+#: The axes, the frame of a box test.
+_AXES = np.eye(3)
+_ZERO12 = np.zeros(12)
 
 
 @numba.njit(inline="always", **_JIT)
@@ -121,6 +131,19 @@ def _start(s0, s1, s2, a0, a1, a2, b0, b1, b2, u0, v0, o0, o1, o2, d0, d1, d2):
     return u0 + da, v0 + db, dt
 
 
+#: Halvings of a Newton step that left the set where the formulas are defined.
+BACKTRACKS = 30
+
+
+@numba.njit(inline="always", **_JIT)
+def _finite9(q):
+    """Whether s and both tangents are finite (the formulas defined, no overflow)."""
+    ok = True
+    for j in range(9):
+        ok = ok and math.isfinite(q[j])
+    return ok
+
+
 @numba.njit(**_JIT)
 def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter,
             tol, out, patient=False):
@@ -144,8 +167,18 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
     prev = math.inf
     worse = 0
     pinned = 0
+    # the last point where s and its derivatives were finite (first: the part's centre)
+    pu, pv, pt = 0.5 * u_lo + 0.5 * u_hi, 0.5 * v_lo + 0.5 * v_hi, t
     for it in range(max_iter + 1):
         q = point(u, v, p)
+        # a step (or the start) outside the set where the formulas are defined: halve it
+        # back toward the last defined point (a root near the edge of sqrt, asin, log)
+        back = 0
+        while not _finite9(q) and back < BACKTRACKS:
+            u, v, t = 0.5 * pu + 0.5 * u, 0.5 * pv + 0.5 * v, 0.5 * pt + 0.5 * t
+            q = point(u, v, p)
+            back += 1
+        pu, pv, pt = u, v, t
         f0 = q[0] - o0 - t * d0
         f1 = q[3] - o1 - t * d1
         f2 = q[6] - o2 - t * d2
@@ -153,6 +186,8 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
         b0, b1, b2 = q[2], q[5], q[8]           # s_v
         size = max(abs(q[0]), abs(q[3]), abs(q[6]))
         res = max(abs(f0), abs(f1), abs(f2))
+        if not (math.isfinite(f0) and math.isfinite(f1) and math.isfinite(f2)):
+            res = math.inf          # max() drops a NaN: an undefined point is no root
         floor = 8 * 2.220446049250313e-16 * (size + max(abs(o0), abs(o1), abs(o2))
                                             + abs(t) * max(abs(d0), abs(d1), abs(d2)))
         done = res <= tol[0] * tol[1] + floor and math.isfinite(res)
@@ -241,26 +276,6 @@ def _step(a0, a1, a2, b0, b1, b2, d0, d1, d2, r0, r1, r2):
 
 
 @numba.njit(**_JIT)
-def _regular(su, sv, d0, d1, d2):
-    """Whether every Jacobian [p_k·S_u, p_k·S_v] is regular (see :func:`_unique`), for the
-    interval vectors ``su``, ``sv`` given as 6 bounds each (x_lo, x_hi, y_lo, ...)."""
-    a0, a1, a2 = abs(d0), abs(d1), abs(d2)
-    # k: the largest component of d; p1 = d_k e_i - d_i e_k, p2 = d_k e_j - d_j e_k
-    if a0 >= a1 and a0 >= a2:
-        k, i, j, dk, di, dj = 0, 1, 2, d0, d1, d2
-    elif a1 >= a2:
-        k, i, j, dk, di, dj = 1, 2, 0, d1, d2, d0
-    else:
-        k, i, j, dk, di, dj = 2, 0, 1, d2, d0, d1
-    j11 = isub(*imul(dk, dk, su[2 * i], su[2 * i + 1]), *imul(di, di, su[2 * k], su[2 * k + 1]))
-    j12 = isub(*imul(dk, dk, sv[2 * i], sv[2 * i + 1]), *imul(di, di, sv[2 * k], sv[2 * k + 1]))
-    j21 = isub(*imul(dk, dk, su[2 * j], su[2 * j + 1]), *imul(dj, dj, su[2 * k], su[2 * k + 1]))
-    j22 = isub(*imul(dk, dk, sv[2 * j], sv[2 * j + 1]), *imul(dj, dj, sv[2 * k], sv[2 * k + 1]))
-    lo, hi = isub(*imul(j11[0], j11[1], j22[0], j22[1]), *imul(j12[0], j12[1], j21[0], j21[1]))
-    return lo > 0.0 or hi < 0.0
-
-
-@numba.njit(**_JIT)
 def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
     """Whether the ray (direction d) meets the part [u_lo,u_hi]×[v_lo,v_hi] at most once.
 
@@ -273,104 +288,84 @@ def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
     r = interval(u_lo, u_hi, v_lo, v_hi, p)
     if r[18] != 0.0:
         return False
-    su = (r[2], r[3], r[8], r[9], r[14], r[15])
-    sv = (r[4], r[5], r[10], r[11], r[16], r[17])
-    return _regular(su, sv, d0, d1, d2)
+    return regular_bounds(r[2], r[3], r[8], r[9], r[14], r[15], r[4], r[5], r[10], r[11],
+                          r[16], r[17], d0, d1, d2)
 
 
-@numba.njit(**_JIT)
-def _alone(interval, p, tangents, trial, u_lo, u_hi, v_lo, v_hi, e_lo, e_hi, f_lo, f_hi,
-           d0, d1, d2):
-    """Whether the root in ``trial`` is the only one of its region: of the leaf when it lies
-    in the leaf (from the leaf's stored derivative intervals, no kernel call), else of the
-    widened box Newton searched."""
-    if u_lo <= trial[U] <= u_hi and v_lo <= trial[V] <= v_hi:
-        return _regular(tangents[0:6], tangents[6:12], d0, d1, d2)
-    return _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2)
-
-
-@numba.njit(**_JIT)
-def _offset(m0, m1, m2, rec, o0, o1, o2):
-    """Enclosure of m·(s(u,v) − o) over the part of ``rec`` (mean value form, Eq. 2.7)."""
-    lo, hi = enc.extent(m0, m1, m2, rec, True)
-    a, b = imul(m0, m0, o0, o0)
-    c, d = imul(m1, m1, o1, o1)
-    a, b = iadd(a, b, c, d)
-    c, d = imul(m2, m2, o2, o2)
-    a, b = iadd(a, b, c, d)
-    return isub(lo, hi, a, b)
-
-
-@numba.njit(**_JIT)
-def _may_meet(rec, o0, o1, o2, d0, d1, d2, tmin, tmax):
-    """False when the ray provably misses the part of ``rec`` for t in [tmin, tmax].
-
-    The test is aligned with the ray, the tightest frame for it: the part's extents along
-    two directions p1, p2 exactly perpendicular to d must hold 0, and t = d·(s − o)/(d·d)
-    must reach the range. (The tree's slabs are oriented by the surface instead; for a
-    grazing ray this test excludes far more.)
-    """
-    if not rec[enc.BOX] <= rec[enc.BOX + 1]:
-        return False
-    a0, a1, a2 = abs(d0), abs(d1), abs(d2)
-    if a0 >= a1 and a0 >= a2:       # p1 = (-d1, d0, 0), p2 = (-d2, 0, d0)
-        g = _offset(-d1, d0, 0.0, rec, o0, o1, o2)
-        h = _offset(-d2, 0.0, d0, rec, o0, o1, o2)
-    elif a1 >= a2:                  # p1 = (d1, -d0, 0), p2 = (0, -d2, d1)
-        g = _offset(d1, -d0, 0.0, rec, o0, o1, o2)
-        h = _offset(0.0, -d2, d1, rec, o0, o1, o2)
-    else:                           # p1 = (d2, 0, -d0), p2 = (0, d2, -d1)
-        g = _offset(d2, 0.0, -d0, rec, o0, o1, o2)
-        h = _offset(0.0, d2, -d1, rec, o0, o1, o2)
-    if not (g[0] <= 0.0 <= g[1] and h[0] <= 0.0 <= h[1]):
-        return False
-    w_lo, w_hi = _offset(d0, d1, d2, rec, o0, o1, o2)
-    a, b = imul(d0, d0, d0, d0)
-    c, e = imul(d1, d1, d1, d1)
-    a, b = iadd(a, b, c, e)
-    c, e = imul(d2, d2, d2, d2)
-    a, b = iadd(a, b, c, e)
-    t_lo, t_hi = idiv(w_lo, w_hi, a, b)
-    return t_hi >= tmin and t_lo <= tmax
+@numba.njit(inline="always", **_JIT)
+def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, tangents, frame, u0,
+                   v0, o0, o1, o2, d0, d1, d2, tmin, tmax):
+    """Push the quarters of [a_lo,a_hi]×[c_lo,c_hi] that the ray may meet before ``tmax``
+    (:func:`core.ray_bounds.ray_entry` on the leaf's stored enclosure), the nearest last so
+    that it is popped first; returns the new top. Rows of ``sub``: a_lo, a_hi, c_lo, c_hi,
+    depth, lower bound of t. Nothing is pushed when the stack is full or the box cannot be
+    halved."""
+    am = 0.5 * a_lo + 0.5 * a_hi
+    cm = 0.5 * c_lo + 0.5 * c_hi
+    if top + 4 > sub.shape[0] or not (a_lo < am < a_hi and c_lo < cm < c_hi):
+        return top
+    start = top
+    for q in range(4):
+        q_lo = a_lo if q % 2 == 0 else am
+        q_hi = am if q % 2 == 0 else a_hi
+        r_lo = c_lo if q < 2 else cm
+        r_hi = cm if q < 2 else c_hi
+        t = ray_entry(centre, tangents[0:6], tangents[6:12], u0, v0, q_lo, q_hi, r_lo, r_hi,
+                      o0, o1, o2, d0, d1, d2, tmin, tmax, frame)
+        if t == math.inf:
+            continue
+        # insertion: keep rows start..top ordered by decreasing t
+        j = top
+        while j > start and sub[j - 1, 5] < t:
+            sub[j, :] = sub[j - 1, :]
+            j -= 1
+        sub[j, 0], sub[j, 1], sub[j, 2], sub[j, 3] = q_lo, q_hi, r_lo, r_hi
+        sub[j, 4], sub[j, 5] = depth, t
+        top += 1
+    return top
 
 
 @numba.njit(**_JIT)
 def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi, v_lo, v_hi,
-           root, depth_max, max_iter, tol, pad, any_hit, sub, rec, m, b, trial, best, counts):
-    """Split a part [u_lo,u_hi]×[v_lo,v_hi] for one ray and restart Newton in every sub-part
-    the ray enters before ``best_t``; a sub-part whose hit is not provably its only root
-    (:func:`_unique`) is split further, so that the nearest root is found.
+           centre, tangents, frame, root, depth_max, max_iter, tol, pad, any_hit, sub, rec, m, b,
+           trial, best, counts):
+    """Split a leaf [u_lo,u_hi]×[v_lo,v_hi] for one ray and restart Newton in every sub-part
+    the ray may meet before ``best_t``, nearest first; a sub-part whose hit is not provably
+    its only root (:func:`core.ray_bounds.regular`, :func:`_unique`) is split further, so
+    that the nearest root is found. Sub-parts are first tested against the leaf's stored
+    enclosure (:func:`core.ray_bounds.ray_entry`, no kernel call), then enclosed afresh (two
+    interval-kernel calls).
 
     Returns the new best t (``best`` holds its hit fields) — unchanged when no sub-part
     yields a converged hit nearer than ``best_t``.
     """
-    top = 0
-    um = 0.5 * u_lo + 0.5 * u_hi
-    vm = 0.5 * v_lo + 0.5 * v_hi
-    for q in range(4):                    # the four quarters, depth 1
-        sub[top, 0] = u_lo if q % 2 == 0 else um
-        sub[top, 1] = um if q % 2 == 0 else u_hi
-        sub[top, 2] = v_lo if q < 2 else vm
-        sub[top, 3] = vm if q < 2 else v_hi
-        sub[top, 4] = 1.0
-        top += 1
+    u0 = 0.5 * u_lo + 0.5 * u_hi
+    v0 = 0.5 * v_lo + 0.5 * v_hi
+    spent = counts[RETRIES]
+    top = _push_quarters(sub, 0, u_lo, u_hi, v_lo, v_hi, 1.0, centre, tangents, frame, u0,
+                         v0, o0, o1, o2, d0, d1, d2, tmin, best_t)
     while top > 0:
         top -= 1
         a_lo, a_hi, c_lo, c_hi, depth = (sub[top, 0], sub[top, 1], sub[top, 2], sub[top, 3],
                                          sub[top, 4])
+        if sub[top, 5] >= best_t:
+            continue
         counts[RETRIES] += 1
         enc.part_record_plain(point, interval, a_lo, a_hi, c_lo, c_hi, p, rec)
         if int(rec[enc.FLAGS]) & enc.FLAG_EMPTY:
             continue
         counts[NODES] += 1
-        # the ray against this sub-part's parallelepiped, then against its extents in the
-        # ray's own frame (tighter for grazing rays)
-        enc.directions(rec, True, m[0])
-        enc.slabs(rec, m[0], True, b[0])
-        t0, t1 = _enter(m, b, 0, o0, o1, o2, d0, d1, d2, pad)
-        if t0 > t1 or t0 > best_t or t1 < tmin:
+        # the ray against the sub-part's own enclosure in the ray's frame: its mean value form,
+        # then its interval box (tighter on large parts)
+        a_c = 0.5 * a_lo + 0.5 * a_hi
+        c_c = 0.5 * c_lo + 0.5 * c_hi
+        if not (int(rec[enc.FLAGS]) & enc.FLAG_UNDEFINED) and \
+                ray_entry(rec[enc.S0:enc.S0 + 6], rec[enc.SU:enc.SU + 6], rec[enc.SV:enc.SV + 6],
+                          a_c, c_c, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1, d2, tmin,
+                          best_t, frame) == math.inf:
             continue
-        if not _may_meet(rec, o0, o1, o2, d0, d1, d2, tmin, best_t):
+        if ray_entry(rec[enc.BOX:enc.BOX + 6], _ZERO, _ZERO, a_c, c_c, a_lo, a_hi, c_lo, c_hi,
+                     o0, o1, o2, d0, d1, d2, tmin, best_t, _AXES) == math.inf:
             continue
         u, v, t = _start(rec[enc.P0], rec[enc.P0 + 1], rec[enc.P0 + 2], rec[enc.TU],
                          rec[enc.TU + 1], rec[enc.TU + 2], rec[enc.TV], rec[enc.TV + 1],
@@ -390,45 +385,44 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
         ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
                             RETRY_ITERATIONS * max_iter, tol, trial, True)
         counts[ITERATIONS] += steps
+        alone = False
         if ok:
-            inside = a_lo <= trial[U] <= a_hi and c_lo <= trial[V] <= c_hi
             # the sub-part's only root? (from its record when the root is in it)
-            if inside:
+            if a_lo <= trial[U] <= a_hi and c_lo <= trial[V] <= c_hi:
                 alone = not (int(rec[enc.FLAGS]) & enc.FLAG_UNDEFINED) and \
-                    _regular(rec[enc.SU:enc.SU + 6], rec[enc.SV:enc.SV + 6], d0, d1, d2)
+                    regular(rec[enc.SU:enc.SU + 6], rec[enc.SV:enc.SV + 6], d0, d1, d2)
             else:
                 alone = _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2)
-        if ok and tmin <= trial[T] < best_t:
-            best_t = trial[T]
-            best[:] = trial
-            if any_hit:
-                return best_t
-            if alone:
-                continue
-        elif ok:
-            # a root at or beyond the best (or before tmin): nothing else here if it is the
-            # only one
-            if alone:
-                continue
+            if tmin <= trial[T] < best_t:
+                best_t = trial[T]
+                best[:] = trial
+                if any_hit:
+                    return best_t
         else:
             counts[FAILURES] += 1
-        if depth < depth_max and top + 4 <= sub.shape[0]:
-            am = 0.5 * a_lo + 0.5 * a_hi
-            cm = 0.5 * c_lo + 0.5 * c_hi
-            if am > a_lo and cm > c_lo:
-                for q in range(4):
-                    sub[top, 0] = a_lo if q % 2 == 0 else am
-                    sub[top, 1] = am if q % 2 == 0 else a_hi
-                    sub[top, 2] = c_lo if q < 2 else cm
-                    sub[top, 3] = cm if q < 2 else c_hi
-                    sub[top, 4] = depth + 1.0
-                    top += 1
+        if alone:
+            continue                      # nothing else here (a nearer root lies elsewhere)
+        # split further, testing the quarters against this sub-part's own enclosure (its
+        # mean value form, or its box where a formula is undefined in it); where a derivative
+        # is unbounded no proof of uniqueness can succeed, so such sub-parts stop at
+        # SINGULAR_RETRY_DEPTH, and every retry at RETRY_BUDGET sub-parts
+        singular = int(rec[enc.FLAGS]) & (enc.FLAG_UNDEFINED | enc.FLAG_UNBOUNDED)
+        if depth < depth_max and counts[RETRIES] - spent < RETRY_BUDGET and \
+                (depth < SINGULAR_RETRY_DEPTH or not singular):
+            if int(rec[enc.FLAGS]) & enc.FLAG_UNDEFINED:
+                top = _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0,
+                                     rec[enc.BOX:enc.BOX + 6], _ZERO12, _AXES, a_c, c_c,
+                                     o0, o1, o2, d0, d1, d2, tmin, best_t)
+            else:
+                top = _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0,
+                                     rec[enc.S0:enc.S0 + 6], rec[enc.SU:enc.SV + 6], frame,
+                                     a_c, c_c, o0, o1, o2, d0, d1, d2, tmin, best_t)
     return best_t
 
 
 @numba.njit(**_JIT)
 def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
-              o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
+              centre, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
               stack, tstack, sub, rec, m, b, trial, best, counts):
     """The nearest hit of one ray (``best``, t = inf for a miss); counters added to
     ``counts``. With ``any_hit``, the first hit found in [tmin, tmax) (shadow rays)."""
@@ -480,6 +474,13 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
         hv = MARGIN * (v_hi - v_lo)
         e_lo, e_hi = max(domain[0, 0], u_lo - hu), min(domain[0, 1], u_hi + hu)
         f_lo, f_hi = max(domain[0, 2], v_lo - hv), min(domain[0, 3], v_hi + hv)
+        # the leaf in the ray's own frame and its own slabs, from what it stores (no kernel
+        # call): a leaf that holds no point of the ray before the best hit needs no Newton
+        u0 = 0.5 * u_lo + 0.5 * u_hi
+        v0 = 0.5 * v_lo + 0.5 * v_hi
+        if ray_entry(centre[k], tangents[k, 0:6], tangents[k, 6:12], u0, v0, u_lo, u_hi, v_lo,
+                     v_hi, o0, o1, o2, d0, d1, d2, tmin, best_t, dirs[i]) == math.inf:
+            continue
         u, v, t = _start(approx[k, 0], approx[k, 1], approx[k, 2], approx[k, 3],
                          approx[k, 4], approx[k, 5], approx[k, 6], approx[k, 7],
                          approx[k, 8], 0.5 * u_lo + 0.5 * u_hi, 0.5 * v_lo + 0.5 * v_hi,
@@ -487,37 +488,45 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
         ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
                             max_iter, tol, trial)
         counts[ITERATIONS] += steps
-        if ok and tmin <= trial[T] < best_t:
-            best_t = trial[T]
-            best[:] = trial
+        inside = False
+        nearer = False
+        if ok:
+            inside = u_lo <= trial[U] <= u_hi and v_lo <= trial[V] <= v_hi
+            if tmin <= trial[T] < best_t:
+                best_t = trial[T]
+                best[:] = trial
+                found = True
+                nearer = True
+                if any_hit:
+                    return True
+        else:
+            counts[FAILURES] += 1
+        if retry_depth == 0:
+            continue
+        # A nearer root in this leaf would be missed (a grazing ray can meet a leaf twice, or
+        # Newton can fail beside a root): rule it out, cheapest proof first, else search the
+        # leaf for it. Roots outside the leaf belong to leaves the traversal still visits.
+        # 1. the root found lies in the leaf and is its only one (stored S_u, S_v)
+        if inside and regular(tangents[k, 0:6], tangents[k, 6:12], d0, d1, d2):
+            continue
+        # 2. the leaf holds no point of the ray before the new best hit
+        if nearer and ray_entry(centre[k], tangents[k, 0:6], tangents[k, 6:12], u0, v0, u_lo,
+                                u_hi, v_lo, v_hi, o0, o1, o2, d0, d1, d2, tmin, best_t,
+                                dirs[i]) == math.inf:
+            continue
+        # 3. the root found lies beside the leaf and is the only one of the widened region
+        if ok and not inside and _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
+            continue
+        # 4. split the leaf for this ray
+        new_t = _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t,
+                       u_lo, u_hi, v_lo, v_hi, centre[k], tangents[k], dirs[i], domain[0],
+                       retry_depth,
+                       max_iter, tol, pad, any_hit, sub, rec, m, b, trial, best, counts)
+        if new_t < best_t:
+            best_t = new_t
             found = True
             if any_hit:
                 return True
-            # a nearer root in the same region would be missed: prove there is none, else
-            # search the region for it (a grazing ray can meet a leaf twice)
-            if retry_depth == 0 or _alone(interval, p, tangents[k], trial, u_lo, u_hi, v_lo,
-                                          v_hi, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
-                continue                 # its region's only root (nearer ones lie elsewhere)
-        elif ok:
-            # a root at or beyond the best: the region may still hold a nearer one
-            # (also when it is the ray's own origin, t < tmin: a secondary ray leaving the
-            # surface may meet the same leaf again)
-            if retry_depth == 0 or \
-                    _alone(interval, p, tangents[k], trial, u_lo, u_hi, v_lo, v_hi, e_lo, e_hi,
-                           f_lo, f_hi, d0, d1, d2):
-                continue
-        else:
-            counts[FAILURES] += 1
-        if retry_depth > 0:
-            new_t = _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t,
-                           e_lo, e_hi, f_lo, f_hi, domain[0], retry_depth, max_iter, tol, pad,
-                           any_hit,
-                           sub, rec, m, b, trial, best, counts)
-            if new_t < best_t:
-                best_t = new_t
-                found = True
-                if any_hit:
-                    return True
     return found
 
 
@@ -525,21 +534,21 @@ _TRACE_SIG = types.void(
     POINT_FN, INTERVAL_FN, types.float64[::1],
     types.float64[:, ::1], types.float64[:, :, ::1], types.float64[:, :, ::1],
     types.int32[:, ::1], types.int32[::1], types.float64[:, ::1], types.float64[:, ::1],
-    types.float64[:, ::1], types.float64[:, ::1], types.float64[::1], types.float64[::1],
-    types.boolean, types.int64, types.float64[::1], types.int64, types.float64,
-    types.float64[:, ::1], types.int64[:, ::1])
+    types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1], types.float64[::1],
+    types.float64[::1], types.boolean, types.int64, types.float64[::1], types.int64,
+    types.float64, types.float64[:, ::1], types.int64[:, ::1])
 
 
 @njit_first_class(_TRACE_SIG, parallel=True, **_JIT)
 def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
-           origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
+           centre, origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
            hits, counts):
     n = origins.shape[0]
     chunks = (n + CHUNK - 1) // CHUNK
     for c in prange(chunks):
         stack = np.empty(STACK, np.int64)
         tstack = np.empty(STACK)
-        sub = np.empty((RETRY_STACK, 5))
+        sub = np.empty((RETRY_STACK, 6))
         rec = np.empty(enc.RECORD)
         m = np.empty((1, 3, 3))       # one sub-part's slabs, in the tree's layout
         b = np.empty((1, 3, 2))
@@ -549,8 +558,9 @@ def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx
         for r in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
             cnt[:] = 0
             trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
-                      tangents, origins[r, 0], origins[r, 1], origins[r, 2], directions[r, 0],
-                      directions[r, 1], directions[r, 2], tmin[r], tmax[r], any_hit, max_iter,
+                      tangents, centre, origins[r, 0], origins[r, 1], origins[r, 2],
+                      directions[r, 0], directions[r, 1], directions[r, 2], tmin[r], tmax[r],
+                      any_hit, max_iter,
                       tol, retry_depth, pad, stack, tstack, sub, rec, m, b, trial, best, cnt)
             hits[r, :] = best
             if not best[T] < math.inf:
@@ -605,8 +615,9 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
     tol = np.array([options.newton_tolerance, tree.scale])
     _trace(kernels.point, kernels.interval, np.ascontiguousarray(p, dtype=np.float64),
            tree.domain, tree.directions, tree.slabs, tree.children, tree.leaf_index,
-           tree.approx, tree.tangents, o, d, lo, hi, bool(any_hit), int(options.max_iterations),
-           tol, int(options.retry_depth), float(options.slab_pad), hits, counts)
+           tree.approx, tree.tangents, tree.centre, o, d, lo, hi, bool(any_hit),
+           int(options.max_iterations), tol, int(options.retry_depth), float(options.slab_pad),
+           hits, counts)
     return hits, counts
 
 

@@ -341,17 +341,17 @@ def _reduce_node(recs, children, dirs, out, hull_box, i):
 
 
 def surface_scale(kernels, u, v, params, n: int = 33) -> float:
-    """The surface's size: the diagonal of the bounding box of s on an n×n grid of points
-    (finite ones). Used for :attr:`TreeOptions.min_size`; 1 if nothing is finite."""
+    """The surface's size: the diagonal of the box of its finite part
+    (:func:`core.camera.framing_box`: poles and overflow cut, computed without overflow) on
+    an n×n grid of points. Used for :attr:`TreeOptions.min_size`; 1 if nothing is finite."""
+    from .camera import diagonal, framing_box
+
     uu, vv = np.meshgrid(np.linspace(u[0], u[1], n), np.linspace(v[0], v[1], n))
     with np.errstate(all="ignore"):
         s, _, _ = kernels.evaluate(uu, vv, params)
-    s = s.reshape(-1, 3)
-    s = s[np.all(np.isfinite(s), axis=1)]
-    if len(s) == 0:
-        return 1.0
-    d = float(np.linalg.norm(s.max(axis=0) - s.min(axis=0)))
-    return d if d > 0 else 1.0
+    lo, hi = framing_box(s.reshape(-1, 3))
+    d = diagonal(lo, hi)
+    return d if 0.0 < d < math.inf else 1.0
 
 
 @dataclass
@@ -372,6 +372,10 @@ class Tree:
     tangents : (L, 12) float64  a leaf's interval derivatives S_u, S_v over it (bounds
         x_lo, x_hi, y_lo, ... of S_u, then of S_v; entire where a formula is undefined):
         the tracer proves with them that a ray meets the leaf once
+    centre : (L, 6) float64  a leaf's interval enclosure S0 of s at its centre (bounds
+        x_lo, x_hi, ...; entire where a formula is undefined in the leaf): with ``tangents``
+        the mean value form of Eq. (2.7) along any direction, which lets the tracer exclude a
+        leaf in the ray's own frame without a kernel call
     options : TreeOptions
     params : (P,) float64  the parameter values it was built for
     scale : float  the surface's size (:func:`surface_scale`)
@@ -390,6 +394,7 @@ class Tree:
     leaf_index: np.ndarray
     approx: np.ndarray
     tangents: np.ndarray
+    centre: np.ndarray
     options: TreeOptions
     params: np.ndarray
     scale: float
@@ -415,7 +420,7 @@ class Tree:
         """Bytes held by the tree's arrays (what traversal needs)."""
         return sum(a.nbytes for a in (self.domain, self.directions, self.slabs, self.children,
                                       self.parent, self.level, self.flags, self.leaf_index,
-                                      self.approx, self.tangents))
+                                      self.approx, self.tangents, self.centre))
 
     def is_leaf(self) -> np.ndarray:
         return self.children[:, 0] < 0
@@ -442,7 +447,7 @@ class Tree:
                 "domain": self.domain, "origin": origin, "edges": edges,
                 "directions": self.directions, "slabs": self.slabs, "flags": self.flags,
                 "leaf_index": self.leaf_index, "approx": self.approx,
-                "tangents": self.tangents}
+                "tangents": self.tangents, "centre": self.centre}
 
     def limit_warnings(self) -> list[str]:
         """One readable line per limit that stopped the subdivision (empty if none)."""
@@ -510,9 +515,11 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
                              recs[leaf, enc.TV:enc.TV + 3]], axis=1)
     tangents = np.concatenate([recs[leaf, enc.SU:enc.SU + 6], recs[leaf, enc.SV:enc.SV + 6]],
                               axis=1)
+    centre = np.ascontiguousarray(recs[leaf, enc.S0:enc.S0 + 6])
     undefined = (flags[leaf] & enc.FLAG_UNDEFINED) != 0
-    tangents[undefined, 0::2] = -np.inf
-    tangents[undefined, 1::2] = np.inf
+    for a in (tangents, centre):
+        a[undefined, 0::2] = -np.inf
+        a[undefined, 1::2] = np.inf
     seconds = time.perf_counter() - start
     box = recs[:, enc.BOX:enc.BOX + 6].reshape(n, 3, 2)
     volumes = {"volume_parallelepiped": enc.parallelepiped_volume(dirs, bounds),
@@ -521,5 +528,6 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
                                                        box)}
     limits = {name: int(np.count_nonzero(flags & bit)) for name, bit in LIMITS.items()}
     return Tree(domain, dirs, bounds, children, parent, level, flags, leaf_index,
-                np.ascontiguousarray(approx), np.ascontiguousarray(tangents), options, p, scale,
+                np.ascontiguousarray(approx), np.ascontiguousarray(tangents), centre, options, p,
+                scale,
                 seconds, limits, volumes)
