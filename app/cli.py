@@ -744,7 +744,15 @@ def _render_outputs(args, prep, output: str):
         bar.close()
     st = image.stats
     data = {k: v for k, v in image.channels().items() if k not in ("R", "G", "B")}
-    images.write_image(output, image.rgb, data)
+    import warnings
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", images.Float32RangeWarning)
+        images.write_image(output, image.rgb, data)
+    for w in caught:                   # values beyond float32: one line each (README)
+        if issubclass(w.category, images.Float32RangeWarning):
+            print(f"paratrace: warning: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     hit = image.surface_index >= 0
     if args.heatmap:
         images.write_heatmap(args.heatmap, image.iterations, mask=hit,
@@ -780,7 +788,9 @@ def cmd_verify(args) -> int:
               f"{result['undecided']}; depth error max {result['depth_error_max']:.3g} "
               f"({result['depth_error_max_relative']:.3g} of the scene), normal error max "
               f"{result['normal_error_deg_max']:.3g} deg; "
-              f"{'PASSED' if result['passed'] else 'FAILED'}")
+              f"{result.get('verdict', 'passed' if result['passed'] else 'failed').upper()}"
+              + (f" (more than {result['undecided_share_max']:.0%} of the rays undecided)"
+                 if result.get("verdict") == "inconclusive" else ""))
         for col, row, kind in result["pixels"]:
             print(f"  pixel ({col}, {row}): {kind}")
     return 0 if result["passed"] else 1

@@ -184,7 +184,7 @@ def _write_glb(path: Path, poly: pv.PolyData) -> None:
                                        "indices": 3, "mode": 4}]}],
            "accessors": accessors, "bufferViews": views,
            "buffers": [{"byteLength": len(binary)}]}
-    text = json.dumps(doc, separators=(",", ":")).encode()
+    text = json.dumps(doc, separators=(",", ":"), allow_nan=False).encode()
     text += b" " * ((-len(text)) % 4)
     with open(path, "wb") as f:
         f.write(struct.pack("<4sII", b"glTF", 2, 12 + 8 + len(text) + 8 + len(binary)))

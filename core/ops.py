@@ -32,7 +32,10 @@ INTERVAL = {
 #: interval form, not the -pi of IEEE 754.
 POINT = {
     "neg": "-{0}", "add": "{0} + {1}", "sub": "{0} - {1}", "mul": "{0} * {1}",
-    "div": "{0} / {1}", "pow": "{0} ** {1}", "abs": "abs({0})",
+    "div": "{0} / {1}",
+    # IEEE 1788 pow, as the interval form: x > 0, or x = 0 and y > 0 (C's pow(-8, 1) = -8)
+    "pow": "({0} ** {1} if {0} > 0.0 or ({0} == 0.0 and {1} > 0.0) else math.nan)",
+    "abs": "abs({0})",
     "atan2": "math.atan2({0} + 0.0, {1})", "min": "min({0}, {1})", "max": "max({0}, {1})",
     "sign": "(1.0 if {0} > 0.0 else (-1.0 if {0} < 0.0 else 0.0))",
     "min_d": "({2} if {0} <= {1} else {3})", "max_d": "({2} if {0} >= {1} else {3})",
@@ -80,8 +83,9 @@ def _sign(x: float) -> float:
 
 
 def _pow(a: float, b: float) -> float:
-    r = a ** b
-    return math.nan if isinstance(r, complex) else r
+    if not (a > 0.0 or (a == 0.0 and b > 0.0)):
+        return math.nan                  # IEEE 1788 pow, as the interval and point forms
+    return a ** b
 
 
 _PY = {

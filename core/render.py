@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .camera import framing_camera, primary_rays
+from .camera import diagonal, framing_camera, primary_rays, tree_box
 from .config import TraceOptions, TreeOptions
 from .intersect import COUNT_FIELDS, FAILURES, ITERATIONS, NODES, RETRIES, trace
 from .scene import Light, Scene
@@ -101,7 +101,7 @@ def prepare(scene: Scene, tree_options: TreeOptions | None = None,
         hi = np.maximum(hi, b_hi + placed.translate)
     if not np.all(np.isfinite(lo) & np.isfinite(hi)):
         lo, hi = np.full(3, -1.0), np.full(3, 1.0)
-    size = float(np.linalg.norm(hi - lo)) or 1.0
+    size = min(diagonal(lo, hi), np.finfo(float).max) or 1.0
     camera = scene.camera or framing_camera(lo, hi)
     lights = list(scene.lights) or [_headlight(camera, size)]
     return Prepared(scene, trees, kernels, camera, lights, size, compile_s, build_s,
@@ -109,19 +109,11 @@ def prepare(scene: Scene, tree_options: TreeOptions | None = None,
 
 
 def _bounds(tree: Tree):
-    """An axis box around the surface: the corners of the leaves' parallelograms
-    s0 ± h_u s_u ± h_v s_v (a plane is one leaf: its centre alone would be a point)."""
-    leaf = tree.children[:, 0] < 0
-    dom = tree.domain[leaf]
-    hu = 0.5 * (dom[:, 1] - dom[:, 0])[:, None]
-    hv = 0.5 * (dom[:, 3] - dom[:, 2])[:, None]
-    ap = tree.approx[tree.leaf_index[leaf]]
-    s0, su, sv = ap[:, 0:3], hu * ap[:, 3:6], hv * ap[:, 6:9]
-    c = np.concatenate([s0 + su + sv, s0 + su - sv, s0 - su + sv, s0 - su - sv, s0])
-    c = c[np.all(np.isfinite(c), axis=1)]
-    if len(c) == 0:
-        return np.full(3, np.nan), np.full(3, np.nan)
-    return c.min(axis=0), c.max(axis=0)
+    """An axis box around the surface's finite part (:func:`core.camera.tree_box`): the
+    centres and corners s0 ± h_u s_u ± h_v s_v of the leaves' parallelograms (a plane is one
+    leaf: its centre alone would be a point); a bounded surface keeps its whole bounding
+    box, the spikes of a pole (tan u, 1/(u - v)) are cut."""
+    return tree_box(tree)
 
 
 def _headlight(camera, size: float) -> Light:
