@@ -13,7 +13,7 @@ over an N×N (u, v) grid of the same surface (2·N² triangles, built once, sing
 ``rtcIntersect1M`` through embreex), in the same run. Reported: rays per second, the ratios
 to Embree on 1 and 2 threads, Newton iterations per hit ray, nodes visited per ray and
 failures; then where paratrace's time goes on one thread (:func:`where_the_time_goes`):
-traversal, Newton, one-root proofs and retries (rays that retry, sub-parts per retried ray,
+traversal with Newton, one-root proofs and retries (rays that retry, sub-parts per retried ray,
 time per retried ray), shading of a render pass, and the rates of hit rays and of miss rays
 traced apart.
 """
@@ -127,13 +127,11 @@ def _share(part, whole):
 def where_the_time_goes(tree, kern, o, d, repeat, full_seconds, hits, counts):
     """One thread: the trace time split by runs that switch stages off, plus hit/miss rates.
 
-    traversal = a run with one Newton step per leaf and no retries (the traversal and the
-    start); Newton = a run without the one-root proofs and retries, less the traversal;
-    proofs + retries = the full run less that. Retried rays, their sub-parts and the time per
-    retried ray come from the same runs."""
-    one = replace(TraceOptions(), max_iterations=1, retry_depth=0)
+    traversal + Newton = a run without the one-root proofs and retries; proofs + retries =
+    the full run less that. (A run capped at one Newton step is no measure of the traversal
+    alone: its rays fail and walk on through more leaves.) Retried rays, their sub-parts and
+    the time per retried ray come from the same runs."""
     bare = replace(TraceOptions(), retry_depth=0)
-    sec_one, _ = best_of(repeat, trace, tree, kern, o[None], d, options=one)
     sec_bare, _ = best_of(repeat, trace, tree, kern, o[None], d, options=bare)
     hit = np.isfinite(hits[:, 0])
     retried = counts[:, RETRIES] > 0
@@ -146,8 +144,7 @@ def where_the_time_goes(tree, kern, o, d, repeat, full_seconds, hits, counts):
             rates.append(float("nan"))
     n_retried = int(retried.sum())
     return {
-        "traversal": sec_one, "newton": sec_bare - sec_one,
-        "proofs_retries": full_seconds - sec_bare,
+        "traversal_newton": sec_bare, "proofs_retries": full_seconds - sec_bare,
         "retried_rays": n_retried,
         "subparts_per_retried": counts[retried, RETRIES].mean() if n_retried else 0.0,
         "us_per_retried": 1e6 * (full_seconds - sec_bare) / n_retried if n_retried else 0.0,
@@ -190,7 +187,7 @@ def main(argv=None) -> int:
             parts = where_the_time_goes(tree, kern, o, d, args.repeat, len(d) / rates[0],
                                         hits, counts)
             # shading: a render pass of the scene at this size, less its tracing
-            _, stats = render(prep, w, h)
+            stats = render(prep, w, h).stats
             numba.set_num_threads(threads)
             hit = np.isfinite(hits[:, 0])
             it_hit = counts[hit, ITERATIONS].mean() if hit.any() else 0.0
@@ -203,7 +200,7 @@ def main(argv=None) -> int:
             full = len(d) / rates[0]
             shade = max(0.0, stats["render_seconds"] - stats["trace_seconds"])
             split.append(
-                f"{name:9s} {_share(parts['traversal'], full)} {_share(parts['newton'], full)} "
+                f"{name:9s} {_share(parts['traversal_newton'], full):>11s} "
                 f"{_share(parts['proofs_retries'], full)} "
                 f"{parts['retried_rays']:7d} {100 * parts['retried_rays'] / len(d):6.2f}% "
                 f"{parts['subparts_per_retried']:8.1f} {parts['us_per_retried']:8.1f} "
@@ -223,12 +220,12 @@ def main(argv=None) -> int:
     print("\n".join(rows))
     print()
     print("where the time goes (1 thread; shares of the trace time, shading of a render pass):")
-    print(f"{'surface':9s} {'trav':>6s} {'newton':>6s} {'proofs':>6s} {'retried':>7s} "
+    print(f"{'surface':9s} {'trav+newton':>11s} {'proofs':>6s} {'retried':>7s} "
           f"{'rays':>7s} {'sub/ray':>8s} {'us/ray':>8s} {'shade':>6s} {'hit Mr/s':>8s} "
           f"{'miss Mr/s':>8s}")
     print("\n".join(split))
-    print("trav: traversal and start (one Newton step, no retries); newton: Newton beyond it; "
-          "proofs: one-root proofs and retries; retried: rays that split a leaf, sub/ray: "
+    print("trav+newton: a run without one-root proofs and retries; proofs: the proofs and "
+          "retries beyond it; retried: rays that split a leaf, sub/ray: "
           "sub-parts enclosed per such ray, us/ray: proof+retry time per such ray")
     return 0
 

@@ -137,6 +137,10 @@ def numba_cache_dir() -> Path:
 _located: set[str] = set()             # numba cache folders of paratrace's (the locator's)
 
 
+#: The folders that hold ``core/``'s own functions (the cold-compile notice is about them).
+_core_folders: set[str] = set()
+
+
 def _ours(path) -> bool:
     """Whether a numba cache folder is one of paratrace's (one :class:`ParatraceLocator`
     gave to numba)."""
@@ -208,7 +212,7 @@ class ParatraceLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLoca
             self.ensure_cache_path()
         _located.add(self._cache_path)
         if core:
-            _notice_cold(Path(self._cache_path))
+            _core_folders.add(self._cache_path)
         return self
 
 
@@ -245,7 +249,10 @@ class GuardedCacheFile(caching.IndexDataCacheFile):
             return super().load(key)
         with _flock(self._cache_path, fcntl.LOCK_SH):
             try:
-                return super().load(key)
+                found = super().load(key)
+                if found is None and self._cache_path in _core_folders:
+                    _notice_cold(Path(self._cache_path))     # about to compile core/
+                return found
             except Exception:        # noqa: BLE001 - any unreadable entry is damaged
                 pass
         with _flock(self._cache_path, fcntl.LOCK_EX):
