@@ -132,7 +132,7 @@ class TraceOptions(_Options):
         afresh) down to this many levels, and Newton restarts in every sub-part the ray may
         meet — so that a grazing ray never settles on a farther root. Deep splits are rare
         (a near-double root at a tangency, a ray along a line of the surface) and cheap,
-        with at most 256 sub-parts per leaf visit and no deeper than 3 where a derivative is
+        with at most 64 sub-parts per leaf visit and no deeper than 2 where a derivative is
         unbounded; 8 resolves roots 1e-9 apart in depth that 3 misses, and the Whitney
         umbrella's handle seen end-on to 1e-9 (``tests/test_hard_cases.py``). 0 turns
         retries off.

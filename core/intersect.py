@@ -48,9 +48,9 @@ RETRY_STACK = 64
 RETRY_ITERATIONS = 3
 #: Retry depth for sub-parts where a derivative is unbounded or a formula undefined (no
 #: uniqueness proof can succeed there: splitting deeper only multiplies the work).
-SINGULAR_RETRY_DEPTH = 3
+SINGULAR_RETRY_DEPTH = 2
 #: Most sub-parts one retry encloses (a bound on the work of any single leaf visit).
-RETRY_BUDGET = 256
+RETRY_BUDGET = 64
 #: How far (in leaf widths) Newton's iterate may leave its leaf before it is drawn back.
 MARGIN = 0.5
 

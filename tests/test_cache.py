@@ -204,7 +204,10 @@ def test_guarded_cache_is_used_for_paratrace_folders_only(tmp_path):
 _COLD = textwrap.dedent("""
     import json, sys
     from numba.core import event
-    compiled = []
+    def _lifted(dispatcher):
+        # build_tree's progress callback is an object-mode block, which numba lifts (in
+        # Python, no machine code) on every run and never caches
+        return type(dispatcher).__name__ == "ObjModeLiftedWith"
     with event.install_recorder("numba:compile") as rec:
         from paratrace.core import tree_cache
         from paratrace.core.render import prepare, render
@@ -217,7 +220,10 @@ _COLD = textwrap.dedent("""
         image = render(prep)
     from paratrace.core.cache import source_fingerprint
     print(json.dumps({"hits": int((image.surface_index >= 0).sum()),
-                      "compiled": len(rec.buffer), "core": source_fingerprint()}))
+                      "compiled": sum(1 for _, ev in rec.buffer
+                                      if ev.status == event.EventStatus.START
+                                      and not _lifted(ev.data["dispatcher"])),
+                      "core": source_fingerprint()}))
 """)
 
 
