@@ -143,7 +143,7 @@ def tree_samples(tree):
     """Samples of a surface for :func:`framing_box`, from its tree (:class:`core.tree.Tree`):
     the centre and the four corners ``s0 ± h_u s_u ± h_v s_v`` of every leaf's
     parallelogram (a plane is one leaf: its centre alone would be a point), each weighted by
-    a fifth of the leaf's parameter area. Returns ``(points (5L, 3), weights (5L,))``."""
+    the leaf's parameter area relative to the largest. Returns ``(points (5L, 3), weights (5L,))``."""
     leaf = tree.children[:, 0] < 0
     dom = tree.domain[leaf]
     hu = 0.5 * (dom[:, 1] - dom[:, 0])[:, None]
@@ -152,7 +152,8 @@ def tree_samples(tree):
     with np.errstate(all="ignore"):
         s0, su, sv = ap[:, 0:3], hu * ap[:, 3:6], hv * ap[:, 6:9]
         points = np.concatenate([s0 + su + sv, s0 + su - sv, s0 - su + sv, s0 - su - sv, s0])
-    area = 4.0 * hu[:, 0] * hv[:, 0] / 5.0
+    # relative areas (only their ratios matter): no overflow on a domain of ±1e300
+    area = (hu[:, 0] / hu.max()) * (hv[:, 0] / hv.max())
     return points, np.tile(area, 5)
 
 

@@ -353,7 +353,7 @@ def parallelepiped_frame(m: np.ndarray, bounds: np.ndarray):
     """``(origin, edges)`` of the slab intersection ``{x : bounds[k,0] <= m[k]·x <= bounds[k,1]}``.
 
     Its points are ``origin + a e1 + b e2 + c e3`` with a, b, c in [0, 1] and ``edges[k] = e_k``
-    (the export format of DESIGN.md). Works on one part (``m`` (3, 3), ``bounds`` (3, 2)) or on
+    (docs/formats.rst, the export format). One part (``m`` (3, 3), ``bounds`` (3, 2)) or on
     stacks of them (leading axes). Computed in floating point: for drawing and volumes, not for
     rigorous tests (those use the slabs). Unbounded or empty slabs give non-finite numbers.
     """
@@ -370,7 +370,7 @@ def parallelepiped_frame(m: np.ndarray, bounds: np.ndarray):
 def parallelepiped_volume(m: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     """Volume of the slab intersection: the product of the slab widths over |det m|."""
     width = np.asarray(bounds)[..., 1] - np.asarray(bounds)[..., 0]
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore", over="ignore"):    # an unbounded part: inf
         vol = np.prod(width, axis=-1) / np.abs(np.linalg.det(m))
     return np.where(np.all(width >= 0, axis=-1), vol, 0.0)
 

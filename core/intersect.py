@@ -13,7 +13,7 @@ drawing (u, v) back into the leaf's domain after every step (``clamp_to_part``; 
 below :attr:`core.config.TraceOptions.newton_tolerance` relative to the surface's size, with t
 in the ray's range.
 
-Grazing rays are the trap (DESIGN.md): where the iteration fails in a leaf the ray's enclosure
+Grazing rays are the trap (docs/method.rst): where the iteration fails in a leaf the ray's enclosure
 test could not exclude, the leaf is split for this ray — its quarters enclosed afresh with the
 interval kernel, down to ``retry_depth`` levels — and Newton restarts in every sub-part the ray
 enters, before the ray moves on. The retries are counted.

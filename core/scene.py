@@ -114,7 +114,10 @@ class Surface:
     def kernels(self) -> Kernels:
         """The compiled point and interval kernels (compiled once, cached on disk)."""
         if self._kernels is None:
-            self._kernels = compile_kernels(self.graph, self.outputs, self.name)
+            try:
+                self._kernels = compile_kernels(self.graph, self.outputs, self.name)
+            except FormulaError as err:      # too large to compile: name the file, too
+                raise (err.with_source(self.source) if self.source else err) from None
         return self._kernels
 
     def evaluate(self, u, v, params=None):

@@ -437,11 +437,11 @@ class Tree:
         return out
 
     def frames(self):
-        """``(origin, edges)`` of every node's enclosure (the export format of DESIGN.md)."""
+        """``(origin, edges)`` of every node's enclosure (the export format of docs/formats.rst)."""
         return enc.parallelepiped_frame(self.directions, self.slabs)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The arrays of ``inspect --export`` (DESIGN.md), plus the slabs themselves."""
+        """The arrays of ``inspect --export`` (docs/formats.rst), plus the slabs themselves."""
         origin, edges = self.frames()
         return {"level": self.level, "parent": self.parent, "children": self.children,
                 "domain": self.domain, "origin": origin, "edges": edges,

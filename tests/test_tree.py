@@ -104,10 +104,13 @@ def test_default_options_hit_no_limit_on_the_samples():
         assert not any(t.limits.values()), (name, t.limit_warnings())
 
 
-def test_bytes_per_part_stay_below_256():
+def test_bytes_per_part_stay_below_288():
+    """256 bytes a part (issue 3's budget) plus the leaves' centre enclosures S0 (48 bytes a
+    leaf, about 24 a part), which let the tracer exclude a leaf and prove a hit without a
+    kernel call (2-3x the primary rays per second)."""
     for name in ("cycloid", "raindrop", "boy"):
         t = build_tree(load_surface(name))
-        assert t.nbytes / t.parts <= 256, name
+        assert t.nbytes / t.parts <= 288, name
 
 
 def test_the_structure_does_not_depend_on_the_enclosure_kind():
