@@ -142,8 +142,9 @@ def framing_box(points, weights=None, cut: bool = True):
 def tree_samples(tree):
     """Samples of a surface for :func:`framing_box`, from its tree (:class:`core.tree.Tree`):
     the centre and the four corners ``s0 ± h_u s_u ± h_v s_v`` of every leaf's
-    parallelogram (a plane is one leaf: its centre alone would be a point), each weighted
-    by the leaf's parameter area relative to the largest. Returns ``(points (5L, 3), weights (5L,))``."""
+    parallelogram (a plane is one leaf: its centre alone would be a point), each weighted by
+    the leaf's parameter area relative to the largest. Returns ``(points (5L, 3), weights
+    (5L,))``."""
     leaf = tree.children[:, 0] < 0
     dom = tree.domain[leaf]
     hu = 0.5 * (dom[:, 1] - dom[:, 0])[:, None]
