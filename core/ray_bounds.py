@@ -37,6 +37,18 @@ TINY = 1e-300
 
 
 @numba.njit(inline="always", **_JIT)
+def perpendiculars(d0, d1, d2):
+    """Two directions p, q exactly perpendicular to d (p·d = q·d = 0 without rounding: built
+    by negation and placement of d's components around its largest one)."""
+    a0, a1, a2 = abs(d0), abs(d1), abs(d2)
+    if a0 >= a1 and a0 >= a2:
+        return -d1, d0, 0.0, -d2, 0.0, d0
+    if a1 >= a2:
+        return d1, -d0, 0.0, 0.0, -d2, d1
+    return d2, 0.0, -d0, 0.0, d2, -d1
+
+
+@numba.njit(inline="always", **_JIT)
 def _lo_hi(m, a_lo, a_hi):
     """(smaller, larger, magnitude) of the products m·a_lo, m·a_hi."""
     p = m * a_lo
@@ -121,13 +133,7 @@ def ray_entry(centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1
     parallelepiped directions, Sect. 2: the normal slab is thin), whose t-ranges are
     intersected with the first as in the tree's slab test.
     """
-    a0, a1, a2 = abs(d0), abs(d1), abs(d2)
-    if a0 >= a1 and a0 >= a2:
-        p0, p1, p2, q0, q1, q2 = -d1, d0, 0.0, -d2, 0.0, d0
-    elif a1 >= a2:
-        p0, p1, p2, q0, q1, q2 = d1, -d0, 0.0, 0.0, -d2, d1
-    else:
-        p0, p1, p2, q0, q1, q2 = d2, 0.0, -d0, 0.0, d2, -d1
+    p0, p1, p2, q0, q1, q2 = perpendiculars(d0, d1, d2)
     g_lo, g_hi = offset_bounds(p0, p1, p2, centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi,
                                o0, o1, o2)
     if g_lo > 0.0 or g_hi < 0.0:
@@ -196,13 +202,7 @@ def regular_bounds(ux_lo, ux_hi, uy_lo, uy_hi, uz_lo, uz_hi, vx_lo, vx_hi, vy_lo
     dominant, every J is regular (det(YJ) = det Y · det J ≠ 0) — much tighter where J's
     entries vary together across a part.
     """
-    a0, a1, a2 = abs(d0), abs(d1), abs(d2)
-    if a0 >= a1 and a0 >= a2:
-        p0, p1, p2, q0, q1, q2 = -d1, d0, 0.0, -d2, 0.0, d0
-    elif a1 >= a2:
-        p0, p1, p2, q0, q1, q2 = d1, -d0, 0.0, 0.0, -d2, d1
-    else:
-        p0, p1, p2, q0, q1, q2 = d2, 0.0, -d0, 0.0, d2, -d1
+    p0, p1, p2, q0, q1, q2 = perpendiculars(d0, d1, d2)
     # the four entries, each widened (3 terms of 2 factors: γ_5 ≤ WIDEN)
     j11_lo, j11_hi = _dot6(p0, p1, p2, ux_lo, ux_hi, uy_lo, uy_hi, uz_lo, uz_hi)
     j12_lo, j12_hi = _dot6(p0, p1, p2, vx_lo, vx_hi, vy_lo, vy_hi, vz_lo, vz_hi)
