@@ -220,6 +220,7 @@ def cmd_tradeoff(args) -> int:
         bar = tqdm(desc="tradeoff", unit="setting", leave=False, disable=None)
 
         def progress(done, total):
+            checkpoint()
             bar.total = total
             bar.update(done - bar.n)
 
@@ -663,7 +664,7 @@ def _prepare(args, scene, tree_opts, trace_opts):
     from ..core import tree_cache
     from ..core.render import prepare
 
-    progress = None if getattr(args, "quiet", False) else _tree_bar
+    progress = _tree_checkpoints if getattr(args, "quiet", False) else _tree_bar
     with tree_cache.settings(cache=getattr(args, "tree_cache", True), progress=progress):
         return prepare(scene, tree_opts, trace_opts)
 
@@ -676,10 +677,21 @@ def _tree_bar(name: str):
                file=sys.stderr)
 
     def update(levels: int, parts: int) -> None:
+        checkpoint()
         bar.set_postfix_str(f"{parts} parts", refresh=False)
         bar.update(levels - bar.n)
 
     update.close = bar.close
+    return update
+
+
+def _tree_checkpoints(name: str):
+    """The quiet reporter for :func:`core.tree_cache.cached_tree`: no bar, only
+    :func:`checkpoint` after every level."""
+    def update(levels: int, parts: int) -> None:
+        checkpoint()
+
+    update.close = lambda: None
     return update
 
 
@@ -736,6 +748,7 @@ def _render_outputs(args, prep, output: str):
         bar = tqdm(total=height, unit="rows", desc="render", leave=False, disable=None)
 
     def progress(done, total):
+        checkpoint()
         if bar is not None:
             bar.update(done - bar.n)
 
@@ -858,6 +871,31 @@ class Interrupted(KeyboardInterrupt):
 _signalled = [0]
 
 
+#: True when :class:`Interrupted` was raised where Python could only print and drop it
+#: (inside a ctypes callback of numba's compiler): :func:`checkpoint` raises it again.
+_swallowed = [False]
+
+
+def _on_unraisable(previous):
+    """A ``sys.unraisablehook`` that keeps quiet about a dropped :class:`Interrupted` and
+    remembers it; anything else goes to ``previous``."""
+    def hook(unraisable):
+        if isinstance(unraisable.exc_value, Interrupted):
+            _swallowed[0] = True
+            return
+        previous(unraisable)
+    return hook
+
+
+def checkpoint(*_args) -> None:
+    """Raise the interrupt that was dropped (see :data:`_swallowed`); called by progress
+    reports and before outputs are renamed, so a Ctrl-C during a compile stops at the next
+    of them and writes nothing."""
+    if _swallowed[0]:
+        _swallowed[0] = False
+        raise Interrupted(_signalled[0] or signal.SIGINT)
+
+
 def _on_signal(signum, frame):
     if _signalled[0]:
         return
@@ -880,6 +918,7 @@ def _install_signal_handlers() -> dict:
     except ValueError:                 # not the main thread: leave signals alone
         pass
     _signalled[0] = 0
+    _swallowed[0] = False
     return previous
 
 
@@ -911,6 +950,9 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     previous = _install_signal_handlers()
     before = len(files.installed)
+    unraisable = sys.unraisablehook
+    sys.unraisablehook = _on_unraisable(unraisable)
+    files.before_commit.append(checkpoint)
     try:
         rc = _main(argv, before)
         if _signalled[0] and rc < 128:     # a signal deferred while outputs were renamed
@@ -924,6 +966,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        sys.unraisablehook = unraisable
+        files.before_commit.remove(checkpoint)
 
 
 def _main(argv: list[str], before: int) -> int:

@@ -40,6 +40,9 @@ installed: list[Path] = []
 #: True while :meth:`Outputs.commit` renames: a signal handler should wait for the end
 #: (``app.cli`` does), so that the outputs are all renamed or none.
 committing = [False]
+#: Called with no arguments just before outputs are renamed; one may raise to cancel them
+#: all (``app.cli`` raises there a signal that arrived where Python could not raise it).
+before_commit: list = []
 
 
 def remove_temporaries() -> list[Path]:
@@ -260,6 +263,8 @@ def together():
     token = _CURRENT.set(outputs)
     try:
         yield outputs
+        for check in before_commit:
+            check()
     except BaseException:
         outputs.discard()
         raise
@@ -279,6 +284,8 @@ def _entry_for(path):
         try:
             yield entry
             if outputs is None:
+                for check in before_commit:
+                    check()
                 entry.install()
         except OSError as err:
             if str(entry.target) in str(err) or "cannot write" in str(err):

@@ -62,6 +62,18 @@ if cfg.get("mark") == "tree":
         open(marker, "w").close()
         return real_build(*a, **k)
     T.build_tree = build_tree
+if cfg.get("mark") == "callback":      # as numba's compiler: Python called back from C
+    import ctypes, time
+    import paratrace.core.tree as T
+    real_build = T.build_tree
+    @ctypes.CFUNCTYPE(None)
+    def compiling():
+        open(marker, "w").close()
+        time.sleep(3)
+    def build_tree(*a, **k):
+        compiling()
+        return real_build(*a, **k)
+    T.build_tree = build_tree
 if cfg.get("signal_before") == "write_heatmap":
     import paratrace.app.images as I
     real_heatmap = I.write_heatmap
@@ -383,6 +395,28 @@ def test_ctrl_c_during_a_tree_build_is_one_line_and_status_130(tmp_path):
         rc, out, err = finish(p)
     assert rc == 130, (rc, err)
     assert "interrupted by SIGINT" in only_line(err)
+    assert_untouched(d, content)
+
+
+def test_ctrl_c_inside_a_compile_callback_is_one_line_and_writes_nothing(tmp_path):
+    """A signal that comes while numba's compiler has called back into Python (a cold
+    cache) cannot be raised there: it is kept quiet and raised at the next level of the
+    build, so the run stops with the one line and the outputs untouched."""
+    marker = tmp_path / "compiling"
+    d = tmp_path / "out"
+    d.mkdir()
+    content = old_files(d, "tree.npz")
+    p = child({"mark": "callback", "marker": str(marker), "argv": [
+        "inspect", "cycloid", "--tolerance", "0.02", "--no-tree-cache",
+        "--export", str(d / "tree.npz")]})
+    try:
+        _wait_for(marker, p)
+        time.sleep(0.2)                 # inside the callback
+        p.send_signal(signal.SIGINT)
+    finally:
+        rc, out, err = finish(p)
+    assert rc == 130, (rc, err)
+    assert "interrupted by SIGINT: stopped; output files left as they were" in only_line(err)
     assert_untouched(d, content)
 
 
