@@ -8,6 +8,7 @@ line, every output file as it was, no temporary left behind.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import difflib
 import math
 import os
@@ -126,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_tree_options(r)
     add_trace_options(r)
     add_memory_option(r)
+    add_cluster_option(r)
     r.set_defaults(run=cmd_render)
 
     v = sub.add_parser(
@@ -143,6 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_tree_options(v)
     add_trace_options(v)
     add_memory_option(v)
+    add_cluster_option(v)
     v.set_defaults(run=cmd_verify)
 
     o = sub.add_parser(
@@ -163,7 +166,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="image size whose primary rays are timed (default 640x480)")
     o.add_argument("--meshes", type=_count_positive, nargs="*", default=[16, 64, 256],
                    metavar="N", help="Embree tessellation sizes (default 16 64 256)")
+    add_cluster_option(o)
     o.set_defaults(run=cmd_tradeoff)
+
+    from .animate import add_parser as add_animate_parser
+    add_animate_parser(sub)
 
     m = sub.add_parser(
         "mesh", help="a crack-free tessellation within a proven distance of the surface",
@@ -224,7 +231,14 @@ def cmd_tradeoff(args) -> int:
             bar.total = total
             bar.update(done - bar.n)
 
-        rows, ref = run_sweep(scene, width, height, progress=progress, time_size=args.time_size)
+        address = cluster_address(args)
+        if address:
+            with on_cluster(args, address) as cluster:
+                rows, ref = cluster_sweep(cluster, scene, width, height, args.time_size,
+                                          progress)
+        else:
+            rows, ref = run_sweep(scene, width, height, progress=progress,
+                                  time_size=args.time_size)
         bar.close()
         if args.meshes and tessellation.available():
             from ..core.render import prepare
@@ -718,7 +732,12 @@ def cmd_render(args) -> int:
             ("-o", output), ("--heatmap", args.heatmap),
             ("--nodes-heatmap", args.nodes_heatmap), ("--stats", args.stats)],
             _inputs(scene))
-        image = _render_outputs(args, _prepare(args, scene, tree_opts, trace_opts), output)
+        address = cluster_address(args)
+        if address:
+            image = _render_on_cluster(args, address, scene, tree_opts, trace_opts)
+        else:
+            image = _render_image(args, _prepare(args, scene, tree_opts, trace_opts))
+        _write_render_outputs(args, image, output)
     st = image.stats
     if not args.quiet:
         print(f"{scene.name}: {width}x{height}x{samples}, {st['rays']} rays "
@@ -732,29 +751,104 @@ def cmd_render(args) -> int:
     return 0
 
 
-def _render_outputs(args, prep, output: str):
-    """Trace the prepared scene and write every output asked for (to their temporaries,
-    inside :func:`cmd_render`'s :func:`app.files.together`)."""
+def _render_image(args, prep):
+    """Trace the prepared scene in this process, with a progress bar over rows."""
     from ..core.render import render
-    from . import images
 
-    height = prep.scene.render.height
     for tree in prep.trees:
         for line in tree.limit_warnings():
             print(f"paratrace: warning: {line}", file=sys.stderr)
+    with _progress_bar(args, "render", "rows") as progress:
+        return render(prep, progress=progress)
+
+
+def _render_on_cluster(args, address: str, scene, tree_opts, trace_opts):
+    """Render on a Dask cluster (:mod:`app.cluster`), with a progress bar over tasks."""
+    from .cluster import SceneData
+
+    data = SceneData.of(scene)
+    with on_cluster(args, address) as cluster, \
+            _progress_bar(args, "render", "tasks") as progress:
+        image, warnings = cluster.render(data, tree_opts, trace_opts, progress,
+                                         tree_cache=getattr(args, "tree_cache", True))
+    for line in warnings:
+        print(f"paratrace: warning: {line}", file=sys.stderr)
+    image.stats["scene"] = scene.name
+    return image
+
+
+@contextlib.contextmanager
+def _progress_bar(args, desc: str, unit: str):
+    """A ``progress(done, total)`` for a bar on a terminal (none with ``--quiet``) that also
+    calls :func:`checkpoint`."""
     bar = None
-    if not args.quiet:
+    if not getattr(args, "quiet", False):
         from tqdm import tqdm
-        bar = tqdm(total=height, unit="rows", desc="render", leave=False, disable=None)
+        bar = tqdm(unit=unit, desc=desc, leave=False, disable=None)
 
     def progress(done, total):
         checkpoint()
         if bar is not None:
+            bar.total = total
             bar.update(done - bar.n)
 
-    image = render(prep, progress=progress)
-    if bar is not None:
-        bar.close()
+    try:
+        yield progress
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def add_cluster_option(p: argparse.ArgumentParser) -> None:
+    """``--cluster ADDRESS|local:N`` (:mod:`app.cluster`; default ``$PARATRACE_CLUSTER``)."""
+    p.add_argument("--cluster", metavar="ADDRESS|local:N",
+                   help="run the work on a Dask cluster: a scheduler's address "
+                   "(tcp://host:8786) or local:N for N local worker processes; the results "
+                   "are the same bit for bit (default: $PARATRACE_CLUSTER, else this "
+                   "process)")
+
+
+def cluster_address(args) -> str | None:
+    """The cluster a command runs on: ``--cluster``, else ``$PARATRACE_CLUSTER``, else None."""
+    value = args.cluster if getattr(args, "cluster", None) is not None else \
+        os.environ.get("PARATRACE_CLUSTER", "")
+    return value.strip() or None
+
+
+@contextlib.contextmanager
+def on_cluster(args, address: str):
+    """:class:`app.cluster.Cluster` for a command; its errors as one line, exit 2."""
+    from .cluster import Cluster, ClusterError
+
+    try:
+        with Cluster(address) as cluster:
+            yield cluster
+    except ClusterError as err:
+        raise UsageError(f"paratrace {args.command}: {err}") from None
+
+
+def cluster_sweep(cluster, scene, width: int, height: int, time_size, progress):
+    """:func:`core.tradeoff.run_sweep` on a cluster: the reference in bands of rays, then
+    one task per setting."""
+    from ..core.config import TraceOptions, TreeOptions
+    from ..core.render import prepare
+    from ..core.tradeoff import settings
+    from .cluster import SceneData
+
+    base = prepare(scene)
+    data = SceneData.of(scene, camera=base.camera)
+    _, ref = cluster.rays(data, TreeOptions(), TraceOptions(), width, height, fast=False)
+    todo = list(settings())
+    rows = cluster.settings(data, todo, base.camera, ref, (width, height), time_size,
+                            progress)
+    return rows, ref
+
+
+def _write_render_outputs(args, image, output: str) -> None:
+    """Write every output of ``render`` asked for (to their temporaries, inside
+    :func:`cmd_render`'s :func:`app.files.together`)."""
+    from . import images
+
     st = image.stats
     data = {k: v for k, v in image.channels().items() if k not in ("R", "G", "B")}
     import warnings
@@ -776,7 +870,6 @@ def _render_outputs(args, prep, output: str):
                              vmax=_scale_top(image.nodes.ravel()))
     if args.stats:
         images.write_json(args.stats, st)
-    return image
 
 
 def cmd_verify(args) -> int:
@@ -789,8 +882,22 @@ def cmd_verify(args) -> int:
     width, height = args.size
     _check_memory(args, pixels=width * height, rays=width * height,
                   trees=len(scene.surfaces), image_what=f"{width}x{height} rays")
-    prep = _prepare(args, scene, tree_opts, trace_opts)
-    result = verify(prep, width, height)
+    address = cluster_address(args)
+    if address:
+        from ..core.verify import primary, report
+        from .cluster import SceneData
+
+        with on_cluster(args, address) as cluster:   # before the client's own work
+            prep = _prepare(args, scene, tree_opts, trace_opts)
+            primary(prep, width, height)              # the camera's rays are finite
+            data = SceneData.of(scene, camera=prep.camera)
+            with _progress_bar(args, "verify", "tasks") as progress:
+                fast, ref = cluster.rays(data, tree_opts, trace_opts, width, height,
+                                         progress, tree_cache=args.tree_cache)
+        result = report(prep, fast, ref, width, height)
+    else:
+        prep = _prepare(args, scene, tree_opts, trace_opts)
+        result = verify(prep, width, height)
     result["options"] = {"tree": tree_opts.as_dict(), "trace": trace_opts.as_dict()}
     if args.json:
         print(json_text(result))

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -124,13 +124,37 @@ def _headlight(camera, size: float) -> Light:
     return Light(tuple(pos.tolist()), 1.0, False)
 
 
-class _Counter:
-    """Ray counts by kind, and the per-ray counters summed per pixel."""
+class Tally:
+    """Mergeable counters of a set of pixels: rays by kind, the per-ray counters of
+    :func:`core.intersect.trace` summed, primary hits and the Newton iterations they cost.
+
+    Tallies of disjoint bands add up (:meth:`merge`) to the tally of the whole image, in
+    any order: every field is an integer count except ``trace_seconds``, a timing.
+
+    Examples
+    --------
+    >>> a, b = Tally(), Tally()
+    >>> a.kinds["primary"], b.kinds["primary"], b.hits = 4, 6, 3
+    >>> a.merge(b).kinds["primary"], a.hits
+    (10, 3)
+    """
 
     def __init__(self):
         self.kinds = {"primary": 0, "shadow": 0, "reflection": 0}
         self.totals = np.zeros(COUNT_FIELDS, np.int64)
+        self.hits = 0
+        self.hit_iterations = 0
         self.trace_seconds = 0.0
+
+    def merge(self, other: Tally) -> Tally:
+        """Add ``other``'s counts to this tally; returns this tally."""
+        for kind, n in other.kinds.items():
+            self.kinds[kind] += n
+        self.totals += other.totals
+        self.hits += other.hits
+        self.hit_iterations += other.hit_iterations
+        self.trace_seconds += other.trace_seconds
+        return self
 
 
 def nearest(prep: Prepared, o, d, tmin=0.0, tmax=np.inf):
@@ -247,70 +271,176 @@ def _shade(prep: Prepared, o, d, t, nrm, idx, pixel, per_pixel, counter, depth):
     return color
 
 
+@dataclass
+class Band:
+    """The rendered pixels of a band of rows (or of any set of pixels) with their counters:
+    what one back end (this process, a Dask worker) hands to :class:`Canvas`.
+
+    ``pixels`` are flat indices ``row * width + column``; the other arrays are per pixel in
+    that order, as the channels of :class:`Image`; ``counts`` holds the per-ray counters of
+    :func:`core.intersect.trace` summed over all rays of the pixel.
+    """
+
+    pixels: np.ndarray         # (n,) int64
+    rgb: np.ndarray            # (n, 3)
+    alpha: np.ndarray          # (n,)
+    depth: np.ndarray          # (n,)
+    normal: np.ndarray         # (n, 3)
+    uv: np.ndarray             # (n, 2)
+    surface_index: np.ndarray  # (n,) int32
+    counts: np.ndarray         # (n, COUNT_FIELDS) int64
+    tally: Tally
+
+
+def bands(height: int, rows: int = BAND_ROWS) -> list[tuple[int, int]]:
+    """The bands of rows ``(start, stop)`` an image of ``height`` rows is rendered in.
+
+    Every back end renders the same bands, so that every batch of rays is the same and the
+    pictures agree bit for bit.
+
+    Examples
+    --------
+    >>> bands(70)
+    [(0, 32), (32, 64), (64, 70)]
+    """
+    return [(r, min(height, r + rows)) for r in range(0, height, rows)]
+
+
+def render_rows(prep: Prepared, start: int, stop: int, width: int, height: int,
+                samples: int, rays=None) -> Band:
+    """Render rows ``start`` to ``stop`` (exclusive) of a ``width`` × ``height`` image;
+    ``rays`` is ``primary_rays(prep.camera, width, height, samples)`` if already computed."""
+    return render_pixels(prep, np.arange(start * width, stop * width), width, height,
+                         samples, rays)
+
+
+def render_pixels(prep: Prepared, pixels, width: int, height: int, samples: int,
+                  rays=None) -> Band:
+    """Render the pixels with flat indices ``pixels`` (``row * width + column``) of a
+    ``width`` × ``height`` image with ``samples`` rays each: the primary rays, shading and
+    the secondary rays the scene calls for, the first sample's hit as the pixel's data."""
+    origin, dirs = rays if rays is not None else primary_rays(prep.camera, width, height,
+                                                              samples)
+    pixels = np.asarray(pixels, dtype=np.int64)
+    n = len(pixels)
+    s = samples
+    d = dirs.reshape(-1, s, 3)[pixels].reshape(-1, 3)
+    o = np.broadcast_to(origin, d.shape).copy()
+    pixel = np.repeat(np.arange(n), s)
+    per_pixel = np.zeros((n, COUNT_FIELDS), np.int64)
+    tally = Tally()
+    t, puv, pn, pi, iters = _nearest(prep, o, d, 0.0, np.inf, pixel, per_pixel, tally,
+                                     "primary")
+    hit = pi >= 0
+    tally.hits += int(hit.sum())
+    tally.hit_iterations += int(iters[hit].sum())
+    color = _shade(prep, o, d, t, pn, pi, pixel, per_pixel, tally, 0)
+    rgb = color.reshape(n, s, 3).mean(axis=1)
+    alpha = hit.reshape(n, s).mean(axis=1)
+    # the first sample's hit gives the pixel's data
+    first = np.arange(0, len(d), s)
+    nn = pn[first]
+    length = np.linalg.norm(nn, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        nn = nn / length
+    flat = (length[:, 0] == 0) | ~np.isfinite(length[:, 0])
+    flat &= np.isfinite(t[first])
+    nn[flat] = -d[first][flat]                   # no normal at the hit (a pinch point)
+    flip = np.einsum("ij,ij->i", nn, d[first]) > 0
+    nn[flip] *= -1.0
+    return Band(pixels, rgb, alpha, t[first], nn, puv[first], pi[first].astype(np.int32),
+                per_pixel, tally)
+
+
+class Canvas:
+    """Bands assembled into an :class:`Image`, in any order; their tallies summed.
+
+    Examples
+    --------
+    >>> c = Canvas(4, 2, 1)
+    >>> c.image(summary={}).rgb.shape
+    (2, 4, 3)
+    """
+
+    def __init__(self, width: int, height: int, samples: int):
+        self.width, self.height, self.samples = width, height, samples
+        n = width * height
+        self.rgb = np.zeros((n, 3))
+        self.alpha = np.zeros(n)
+        self.depth = np.full(n, np.inf)
+        self.normal = np.full((n, 3), np.nan)
+        self.uv = np.full((n, 2), np.nan)
+        self.index = np.full(n, -1, np.int32)
+        self.counts = np.zeros((n, COUNT_FIELDS), np.int64)
+        self.tally = Tally()
+
+    def add(self, band: Band) -> None:
+        """Put a band's pixels in place and add its counters."""
+        p = band.pixels
+        self.rgb[p] = band.rgb
+        self.alpha[p] = band.alpha
+        self.depth[p] = band.depth
+        self.normal[p] = band.normal
+        self.uv[p] = band.uv
+        self.index[p] = band.surface_index
+        self.counts[p] += band.counts
+        self.tally.merge(band.tally)
+
+    def image(self, summary: dict, seconds: float = 0.0) -> Image:
+        """The image with its statistics; ``summary`` is :func:`summary` of the prepared
+        scene (the tree's numbers), ``seconds`` the wall time of the rendering."""
+        h, w = self.height, self.width
+        per = self.counts.reshape(h, w, COUNT_FIELDS)
+        image = Image(self.rgb.reshape(h, w, 3), self.alpha.reshape(h, w),
+                      self.depth.reshape(h, w), self.normal.reshape(h, w, 3),
+                      self.uv.reshape(h, w, 2), self.index.reshape(h, w),
+                      per[..., ITERATIONS], per[..., NODES])
+        image.stats = _stats(summary, self.tally, w, h, self.samples, seconds)
+        return image
+
+
+def summary(prep: Prepared) -> dict:
+    """The statistics of docs/formats.rst that come from the prepared scene, not from the
+    rays: the scene's name, the trees' sizes, compile and build times, the options."""
+    return {
+        "scene": prep.scene.name,
+        "leaves": int(sum(t.leaves for t in prep.trees)),
+        "parts": int(sum(t.parts for t in prep.trees)),
+        "tree_depth": int(max(t.depth for t in prep.trees)),
+        "compile_seconds": prep.compile_seconds, "build_seconds": prep.build_seconds,
+        "enclosure": prep.tree_options.enclosure, "reduced": prep.tree_options.reduce,
+        "tree_options": prep.tree_options.as_dict(),
+        "trace_options": prep.trace_options.as_dict(),
+    }
+
+
+def with_camera(prep: Prepared, camera) -> Prepared:
+    """The prepared scene seen from another camera: the trees and kernels are shared; a
+    scene without lights gets the new camera's headlight."""
+    lights = list(prep.scene.lights) or [_headlight(camera, prep.size)]
+    return replace(prep, camera=camera, lights=lights)
+
+
 def render(prep: Prepared, width: int | None = None, height: int | None = None,
            samples: int | None = None, progress=None) -> Image:
-    """Render the prepared scene; ``progress(done_rows, rows)`` is called per band."""
+    """Render the prepared scene band by band (:func:`render_rows`, :class:`Canvas`);
+    ``progress(done_rows, rows)`` is called per band."""
     settings = prep.scene.render
     width = width or settings.width
     height = height or settings.height
     samples = samples or settings.samples
-    origin, dirs = primary_rays(prep.camera, width, height, samples)
-    rgb = np.zeros((height, width, 3))
-    alpha = np.zeros((height, width))
-    depth = np.full((height, width), np.inf)
-    normal = np.full((height, width, 3), np.nan)
-    uv = np.full((height, width, 2), np.nan)
-    index = np.full((height, width), -1, np.int32)
-    per_pixel = np.zeros((height * width, COUNT_FIELDS), np.int64)
-    counter = _Counter()
-    hits = 0
-    hit_iterations = 0
+    rays = primary_rays(prep.camera, width, height, samples)
+    canvas = Canvas(width, height, samples)
     start = time.perf_counter()
-    for row in range(0, height, BAND_ROWS):
-        rows = slice(row, min(height, row + BAND_ROWS))
-        nr = rows.stop - rows.start
-        d = dirs[rows].reshape(-1, 3)
-        o = np.broadcast_to(origin, d.shape).copy()
-        pixel = np.repeat(np.arange(rows.start * width, rows.stop * width), samples)
-        t, puv, pn, pi, iters = _nearest(prep, o, d, 0.0, np.inf, pixel, per_pixel, counter,
-                                         "primary")
-        hit = pi >= 0
-        hits += int(hit.sum())
-        hit_iterations += int(iters[hit].sum())
-        color = _shade(prep, o, d, t, pn, pi, pixel, per_pixel, counter, 0)
-        s = samples
-        rgb[rows] = color.reshape(nr, width, s, 3).mean(axis=2)
-        alpha[rows] = hit.reshape(nr, width, s).mean(axis=2)
-        # the first sample's hit gives the pixel's data
-        first = np.arange(0, len(d), s)
-        tt = t[first].reshape(nr, width)
-        depth[rows] = tt
-        nn = pn[first]
-        length = np.linalg.norm(nn, axis=1, keepdims=True)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            nn = nn / length
-        flat = (length[:, 0] == 0) | ~np.isfinite(length[:, 0])
-        flat &= np.isfinite(t[first])
-        nn[flat] = -d[first][flat]               # no normal at the hit (a pinch point)
-        flip = np.einsum("ij,ij->i", nn, d[first]) > 0
-        nn[flip] *= -1.0
-        normal[rows] = nn.reshape(nr, width, 3)
-        uv[rows] = puv[first].reshape(nr, width, 2)
-        index[rows] = pi[first].reshape(nr, width)
+    for first, stop in bands(height):
+        canvas.add(render_rows(prep, first, stop, width, height, samples, rays))
         if progress is not None:
-            progress(rows.stop, height)
-    seconds = time.perf_counter() - start
-    per = per_pixel.reshape(height, width, COUNT_FIELDS)
-    image = Image(rgb, alpha, depth, normal, uv, index, per[..., ITERATIONS],
-                  per[..., NODES])
-    image.stats = _stats(prep, image, counter, width, height, samples, hits, hit_iterations,
-                         seconds)
-    return image
+            progress(stop, height)
+    return canvas.image(summary(prep), time.perf_counter() - start)
 
 
-def _stats(prep: Prepared, image: Image, counter: _Counter, width, height, samples, hits,
-           hit_iterations, seconds) -> dict:
-    kinds = counter.kinds
+def _stats(summary: dict, tally: Tally, width, height, samples, seconds) -> dict:
+    kinds = tally.kinds
     rays = sum(kinds.values())
     effects = ["shading"]
     if samples > 1:
@@ -319,25 +449,27 @@ def _stats(prep: Prepared, image: Image, counter: _Counter, width, height, sampl
         effects.append("shadows")
     if kinds["reflection"]:
         effects.append("reflections")
-    it = counter.totals[ITERATIONS]
-    return {
-        "scene": prep.scene.name, "width": width, "height": height, "samples": samples,
+    it = tally.totals[ITERATIONS]
+    hits = tally.hits
+    out = {
+        "scene": summary.get("scene"), "width": width, "height": height, "samples": samples,
         "rays": rays, "primary_rays": kinds["primary"], "shadow_rays": kinds["shadow"],
         "reflection_rays": kinds["reflection"], "hits": hits,
         "newton_iterations": int(it),
         "newton_iterations_per_ray": float(it / rays) if rays else 0.0,
-        "newton_iterations_per_hit": float(hit_iterations / hits) if hits else 0.0,
-        "nodes_visited_per_ray": float(counter.totals[NODES] / rays) if rays else 0.0,
-        "newton_failures": int(counter.totals[FAILURES]),
-        "retries": int(counter.totals[RETRIES]),
-        "leaves": int(sum(t.leaves for t in prep.trees)),
-        "parts": int(sum(t.parts for t in prep.trees)),
-        "tree_depth": int(max(t.depth for t in prep.trees)),
-        "compile_seconds": prep.compile_seconds, "build_seconds": prep.build_seconds,
-        "trace_seconds": counter.trace_seconds, "render_seconds": seconds,
-        "rays_per_second": rays / counter.trace_seconds if counter.trace_seconds else math.inf,
-        "enclosure": prep.tree_options.enclosure, "reduced": prep.tree_options.reduce,
-        "effects": effects,
-        "tree_options": prep.tree_options.as_dict(),
-        "trace_options": prep.trace_options.as_dict(),
+        "newton_iterations_per_hit": float(tally.hit_iterations / hits) if hits else 0.0,
+        "nodes_visited_per_ray": float(tally.totals[NODES] / rays) if rays else 0.0,
+        "newton_failures": int(tally.totals[FAILURES]),
+        "retries": int(tally.totals[RETRIES]),
     }
+    out.update({k: summary.get(k) for k in ("leaves", "parts", "tree_depth",
+                                            "compile_seconds", "build_seconds")})
+    out.update({
+        "trace_seconds": tally.trace_seconds, "render_seconds": seconds,
+        "rays_per_second": rays / tally.trace_seconds if tally.trace_seconds else math.inf,
+        "enclosure": summary.get("enclosure"), "reduced": summary.get("reduced"),
+        "effects": effects,
+        "tree_options": summary.get("tree_options"),
+        "trace_options": summary.get("trace_options"),
+    })
+    return out

@@ -88,27 +88,38 @@ def run_sweep(scene, width: int, height: int, sweep: dict | None = None, progres
     base = prepare(scene)
     origin, dirs = primary_rays(base.camera, width, height)
     d = np.ascontiguousarray(dirs.reshape(-1, 3))
-    _, big = primary_rays(base.camera, *time_size)
-    big = np.ascontiguousarray(big.reshape(-1, 3))
     ref = reference_hits(base, origin, d, reference_options)
     todo = list(settings(sweep))
     rows = []
     for k, (knob, value, tree_opts, trace_opts) in enumerate(todo):
-        t0 = time.perf_counter()
-        prep = prepare(scene, tree_opts, trace_opts)
-        prep.camera = base.camera
-        elapsed = time.perf_counter() - t0
-        fast = fast_hits(prep, origin, d)
-        j = judge(prep, fast, ref, width)
-        timed = fast_hits(prep, origin, big)       # compiled by now: the trace alone
-        rows.append(Row("paratrace", knob, value, prep.compile_seconds,
-                        min(prep.build_seconds, elapsed), timed.seconds, j["missed"],
-                        j["false_hits"], j["wrong_depth"], j["rays"], j["depth_error_max"],
-                        j["normal_error_deg_max"], j["newton_iterations_per_hit"],
-                        sum(t.leaves for t in prep.trees), j["error_mean"]))
+        rows.append(measure(scene, knob, value, tree_opts, trace_opts, base.camera, ref,
+                            (width, height), time_size))
         if progress is not None:
             progress(k + 1, len(todo))
     return rows, ref
+
+
+def measure(scene, knob: str, value, tree_opts: TreeOptions, trace_opts: TraceOptions,
+            camera, ref, size: tuple[int, int], time_size: tuple[int, int]) -> Row:
+    """One setting: prepared and timed, its ``size`` primary rays from ``camera`` judged
+    against ``ref`` (the reference's hits of the same rays), its ``time_size`` rays timed."""
+    width, height = size
+    t0 = time.perf_counter()
+    prep = prepare(scene, tree_opts, trace_opts)
+    prep.camera = camera
+    elapsed = time.perf_counter() - t0
+    origin, dirs = primary_rays(camera, width, height)
+    d = np.ascontiguousarray(dirs.reshape(-1, 3))
+    _, big = primary_rays(camera, *time_size)
+    big = np.ascontiguousarray(big.reshape(-1, 3))
+    fast = fast_hits(prep, origin, d)
+    j = judge(prep, fast, ref, width)
+    timed = fast_hits(prep, origin, big)       # compiled by now: the trace alone
+    return Row("paratrace", knob, value, prep.compile_seconds,
+               min(prep.build_seconds, elapsed), timed.seconds, j["missed"],
+               j["false_hits"], j["wrong_depth"], j["rays"], j["depth_error_max"],
+               j["normal_error_deg_max"], j["newton_iterations_per_hit"],
+               sum(t.leaves for t in prep.trees), j["error_mean"])
 
 
 def pareto(rows: list[Row]) -> list[bool]:

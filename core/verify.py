@@ -55,6 +55,14 @@ class Reference:
     boxes: int              # work: boxes examined
     seconds: float
 
+    @classmethod
+    def join(cls, parts) -> Reference:
+        """The references of consecutive sets of rays, as one (work and time summed)."""
+        parts = list(parts)
+        return cls(*(np.concatenate([getattr(r, f) for r in parts])
+                     for f in ("status", "t_lo", "t_hi", "uv", "surface")),
+                   sum(r.boxes for r in parts), sum(r.seconds for r in parts))
+
 
 @dataclass
 class Fast:
@@ -65,6 +73,14 @@ class Fast:
     surface: np.ndarray     # (n,) -1 for a miss
     counts: np.ndarray      # (n, 4) per-ray counters of core.intersect
     seconds: float
+
+    @classmethod
+    def join(cls, parts) -> Fast:
+        """The tracer's hits of consecutive sets of rays, as one (times summed)."""
+        parts = list(parts)
+        return cls(*(np.concatenate([getattr(r, f) for r in parts])
+                     for f in ("t", "normal", "surface", "counts")),
+                   sum(r.seconds for r in parts))
 
 
 def reference_hits(prep, origin, dirs, options: ReferenceOptions | None = None,
@@ -164,16 +180,38 @@ def verify(prep, width: int, height: int, reference_options: ReferenceOptions | 
     core.scene.SceneError
         When the camera's rays are not finite (a camera beyond the range of doubles).
     """
+    origin, d = primary(prep, width, height)
+    fast = fast_hits(prep, origin, d)
+    ref = reference_hits(prep, origin, d, reference_options, progress)
+    return report(prep, fast, ref, width, height)
+
+
+def primary(prep, width: int, height: int, rows: tuple[int, int] | None = None):
+    """The origin and the ``(n, 3)`` unit directions of the primary rays that verify judges
+    (of the rows ``rows = (start, stop)`` only, if given), checked finite.
+
+    Raises
+    ------
+    core.scene.SceneError
+        When the camera's rays are not finite (a camera beyond the range of doubles).
+    """
     origin, dirs = primary_rays(prep.camera, width, height)
+    if rows is not None:
+        dirs = dirs[rows[0]:rows[1]]
     d = np.ascontiguousarray(dirs.reshape(-1, 3))
     if not (np.all(np.isfinite(origin)) and np.all(np.isfinite(d))):
         raise SceneError(f"camera: its rays are not finite (position {prep.camera.position}, "
                          f"look_at {prep.camera.look_at}): move it within 1e300 of the origin")
-    fast = fast_hits(prep, origin, d)
-    ref = reference_hits(prep, origin, d, reference_options, progress)
+    return origin, d
+
+
+def report(prep, fast: Fast, ref: Reference, width: int, height: int) -> dict:
+    """The result of :func:`verify` from the tracer's and the reference's hits of all its
+    primary rays (in this process or gathered from elsewhere, :meth:`Fast.join`)."""
+    n = len(fast.t)
     out = {"scene": prep.scene.name, "width": width, "height": height}
     out.update(judge(prep, fast, ref, width))
-    out["reference_boxes_per_ray"] = ref.boxes / len(d) if len(d) else 0.0
+    out["reference_boxes_per_ray"] = ref.boxes / n if n else 0.0
     out["trace_seconds"] = fast.seconds
     out["verify_seconds"] = ref.seconds + fast.seconds
     return out
