@@ -10,11 +10,13 @@ scene (or surface) file and the text of every surface file it places, the render
 and parameter values the command line changed, and the camera where the client fixed one —
 never a path, which may exist only on the client. The worker parses the texts with the same
 functions as the client, compiles or loads the kernels in its own cache, and **builds the
-tree itself** (or loads it from its own tree cache): measured for the cycloid (README,
-"Clusters"), building takes about as long as pickling and sending the tree from the client,
-and the client's upload, which a shipped tree would cross once per worker, is the one link
-that does not scale. Each worker keeps the last prepared scenes (:data:`KEEP`) in memory, so a
-job's later tasks, and the frames of a camera orbit, reuse its tree.
+tree itself** (or loads it from its own tree cache). Measured for the cycloid
+(``benchmarks/cluster.py``, README "Clusters"): building takes 1.2 s on one worker, loading it
+from the tree cache 0.04 s, shipping it 17 MB pickled — 0.07 s over loopback, but through the
+client's uplink once per worker (about 0.14 s a worker at 1 Gbit/s), which passes the
+parallel build beyond about ten workers and is the one link that does not scale. Each worker
+keeps the last prepared scenes (:data:`KEEP`) in memory, so a job's later tasks, and the
+frames of a camera orbit, reuse its tree.
 
 **Work units.** Bands of rows (:func:`core.render.bands`, grouped) for ``render``; bands of
 rows of rays for ``verify`` and for the reference of ``tradeoff``; one setting per task for
