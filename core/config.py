@@ -138,12 +138,18 @@ class TraceOptions(_Options):
         retries off.
     slab_pad : float
         Relative padding of the slabs in the ray test, covering the rounding of m·o.
+    tiles : bool
+        Rays that share an origin (a pinhole camera's primary rays) are traced in tiles of
+        64: one walk of the tree with the tile's box of directions collects the leaves any
+        of them can enter, and each ray then tests only those (the answers are the same;
+        ``False`` traverses the tree ray by ray, for comparison).
     """
 
     max_iterations: int = 10
     newton_tolerance: float = 1e-12
     retry_depth: int = 8
     slab_pad: float = 1e-12
+    tiles: bool = True
 
     def __post_init__(self):
         if not 1 <= self.max_iterations <= 1000:

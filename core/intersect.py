@@ -33,7 +33,7 @@ from numba import prange, types
 
 from . import enclosure as enc
 from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
-from .ray_bounds import ray_entry, regular, regular_bounds
+from .ray_bounds import leaf_entry, ray_entry, regular, regular_bounds
 
 #: Rays per parallel work item (its stacks are allocated once).
 CHUNK = 64
@@ -53,6 +53,15 @@ SINGULAR_RETRY_DEPTH = 2
 RETRY_BUDGET = 64
 #: How far (in leaf widths) Newton's iterate may leave its leaf before it is drawn back.
 MARGIN = 0.5
+
+#: Rays of a tile whose shared origin lets one walk of the upper tree serve them all
+#: (:func:`_tile_leaves`); the most leaves such a walk may collect before the tile's rays
+#: traverse the tree one by one instead.
+TILE_LEAVES = 256
+#: Nodes a tile's walk may test per ray of the tile before its rays traverse one by one
+#: (a ray alone tests about 2 per level).
+TILE_BUDGET = 12
+_UNIT = 2.0 ** -53
 
 #: Result fields per ray (columns of the ``hits`` array).
 T, U, V, NX, NY, NZ = 0, 1, 2, 3, 4, 5
@@ -421,6 +430,75 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
 
 
 @numba.njit(**_JIT)
+def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre, i, t_in,
+          t_out, o0, o1, o2, d0, d1, d2, tmin, best_t, any_hit, max_iter, tol, retry_depth, pad,
+          sub, rec, m, b, trial, best, counts):
+    """Leaf ``i`` for one ray whose nearest hit so far is at ``best_t``: Newton from the
+    leaf's parallelogram, then the proof that no nearer root is left in the leaf, or a
+    retry that searches it. ``(t_in, t_out)`` is the ray's range in the leaf's slabs
+    (:func:`_enter`). Returns the new best t (``best`` holds its hit fields) — ``best_t``
+    itself when the leaf holds no nearer hit."""
+    k = leaf_index[i]
+    u_lo, u_hi, v_lo, v_hi = domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3]
+    # Newton may leave the leaf by MARGIN of its widths (within the surface's domain):
+    # any converged root is a true hit, and every nearer root lies in a leaf that the
+    # traversal still visits, so the nearest hit is found all the same.
+    hu = MARGIN * (u_hi - u_lo)
+    hv = MARGIN * (v_hi - v_lo)
+    e_lo, e_hi = max(domain[0, 0], u_lo - hu), min(domain[0, 1], u_hi + hu)
+    f_lo, f_hi = max(domain[0, 2], v_lo - hv), min(domain[0, 3], v_hi + hv)
+    # the leaf in the ray's own frame within its own slabs' range, from what it stores (no
+    # kernel call): a leaf that holds no point of the ray before the best hit needs no Newton
+    u0 = 0.5 * u_lo + 0.5 * u_hi
+    v0 = 0.5 * v_lo + 0.5 * v_hi
+    lo_t = max(tmin, t_in)
+    hi_t = t_out + 4.0 * _UNIT * abs(t_out) + 1e-300
+    if leaf_entry(centre, tangents, k, u0, v0, u_lo, u_hi, v_lo, v_hi, o0, o1, o2, d0, d1, d2,
+                  lo_t, min(best_t, hi_t)) == math.inf:
+        return best_t
+    u, v, t = _start(approx[k, 0], approx[k, 1], approx[k, 2], approx[k, 3],
+                     approx[k, 4], approx[k, 5], approx[k, 6], approx[k, 7],
+                     approx[k, 8], u0, v0, o0, o1, o2, d0, d1, d2)
+    ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
+                        max_iter, tol, trial)
+    counts[ITERATIONS] += steps
+    inside = False
+    nearer = False
+    if ok:
+        inside = u_lo <= trial[U] <= u_hi and v_lo <= trial[V] <= v_hi
+        if tmin <= trial[T] < best_t:
+            best_t = trial[T]
+            best[:] = trial
+            nearer = True
+            if any_hit:
+                return best_t
+    else:
+        counts[FAILURES] += 1
+    if retry_depth == 0:
+        return best_t
+    # A nearer root in this leaf would be missed (a grazing ray can meet a leaf twice, or
+    # Newton can fail beside a root): rule it out, cheapest proof first, else search the
+    # leaf for it. Roots outside the leaf belong to leaves the traversal still visits.
+    # 1. the root found lies in the leaf and is its only one (stored S_u, S_v)
+    if inside and regular_bounds(tangents[k, 0], tangents[k, 1], tangents[k, 2],
+                                 tangents[k, 3], tangents[k, 4], tangents[k, 5],
+                                 tangents[k, 6], tangents[k, 7], tangents[k, 8],
+                                 tangents[k, 9], tangents[k, 10], tangents[k, 11], d0, d1, d2):
+        return best_t
+    # 2. the leaf holds no point of the ray before the new best hit
+    if nearer and leaf_entry(centre, tangents, k, u0, v0, u_lo, u_hi, v_lo, v_hi, o0, o1, o2,
+                             d0, d1, d2, lo_t, min(best_t, hi_t)) == math.inf:
+        return best_t
+    # 3. the root found lies beside the leaf and is the only one of the widened region
+    if ok and not inside and _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
+        return best_t
+    # 4. split the leaf for this ray
+    return _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi, v_lo,
+                  v_hi, centre[k], tangents[k], dirs[i], domain[0], retry_depth, max_iter, tol,
+                  pad, any_hit, sub, rec, m, b, trial, best, counts)
+
+
+@numba.njit(**_JIT)
 def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
               centre, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
               stack, tstack, sub, rec, m, b, trial, best, counts):
@@ -433,13 +511,13 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
     if t0 > t1 or t1 < tmin or t0 > best_t:
         return False
     stack[0] = 0
-    tstack[0] = t0
+    tstack[0, 0], tstack[0, 1] = t0, t1
     top = 1
     found = False
     while top > 0:
         top -= 1
         i = stack[top]
-        if tstack[top] > best_t:
+        if tstack[top, 0] > best_t:
             continue
         c = children[i, 0]
         if c >= 0:
@@ -451,77 +529,23 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
             hit_b = b0 <= b1 and b1 >= tmin and b0 <= best_t
             if hit_a and hit_b:
                 if a0 <= b0:
-                    stack[top], tstack[top] = c + 1, b0
-                    stack[top + 1], tstack[top + 1] = c, a0
+                    stack[top], tstack[top, 0], tstack[top, 1] = c + 1, b0, b1
+                    stack[top + 1], tstack[top + 1, 0], tstack[top + 1, 1] = c, a0, a1
                 else:
-                    stack[top], tstack[top] = c, a0
-                    stack[top + 1], tstack[top + 1] = c + 1, b0
+                    stack[top], tstack[top, 0], tstack[top, 1] = c, a0, a1
+                    stack[top + 1], tstack[top + 1, 0], tstack[top + 1, 1] = c + 1, b0, b1
                 top += 2
             elif hit_a:
-                stack[top], tstack[top] = c, a0
+                stack[top], tstack[top, 0], tstack[top, 1] = c, a0, a1
                 top += 1
             elif hit_b:
-                stack[top], tstack[top] = c + 1, b0
+                stack[top], tstack[top, 0], tstack[top, 1] = c + 1, b0, b1
                 top += 1
             continue
-        # a leaf: Newton from its parallelogram
-        k = leaf_index[i]
-        u_lo, u_hi, v_lo, v_hi = domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3]
-        # Newton may leave the leaf by MARGIN of its widths (within the surface's domain):
-        # any converged root is a true hit, and every nearer root lies in a leaf that the
-        # traversal still visits, so the nearest hit is found all the same.
-        hu = MARGIN * (u_hi - u_lo)
-        hv = MARGIN * (v_hi - v_lo)
-        e_lo, e_hi = max(domain[0, 0], u_lo - hu), min(domain[0, 1], u_hi + hu)
-        f_lo, f_hi = max(domain[0, 2], v_lo - hv), min(domain[0, 3], v_hi + hv)
-        # the leaf in the ray's own frame and its own slabs, from what it stores (no kernel
-        # call): a leaf that holds no point of the ray before the best hit needs no Newton
-        u0 = 0.5 * u_lo + 0.5 * u_hi
-        v0 = 0.5 * v_lo + 0.5 * v_hi
-        if ray_entry(centre[k], tangents[k, 0:6], tangents[k, 6:12], u0, v0, u_lo, u_hi, v_lo,
-                     v_hi, o0, o1, o2, d0, d1, d2, tmin, best_t, dirs[i]) == math.inf:
-            continue
-        u, v, t = _start(approx[k, 0], approx[k, 1], approx[k, 2], approx[k, 3],
-                         approx[k, 4], approx[k, 5], approx[k, 6], approx[k, 7],
-                         approx[k, 8], 0.5 * u_lo + 0.5 * u_hi, 0.5 * v_lo + 0.5 * v_hi,
-                         o0, o1, o2, d0, d1, d2)
-        ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
-                            max_iter, tol, trial)
-        counts[ITERATIONS] += steps
-        inside = False
-        nearer = False
-        if ok:
-            inside = u_lo <= trial[U] <= u_hi and v_lo <= trial[V] <= v_hi
-            if tmin <= trial[T] < best_t:
-                best_t = trial[T]
-                best[:] = trial
-                found = True
-                nearer = True
-                if any_hit:
-                    return True
-        else:
-            counts[FAILURES] += 1
-        if retry_depth == 0:
-            continue
-        # A nearer root in this leaf would be missed (a grazing ray can meet a leaf twice, or
-        # Newton can fail beside a root): rule it out, cheapest proof first, else search the
-        # leaf for it. Roots outside the leaf belong to leaves the traversal still visits.
-        # 1. the root found lies in the leaf and is its only one (stored S_u, S_v)
-        if inside and regular(tangents[k, 0:6], tangents[k, 6:12], d0, d1, d2):
-            continue
-        # 2. the leaf holds no point of the ray before the new best hit
-        if nearer and ray_entry(centre[k], tangents[k, 0:6], tangents[k, 6:12], u0, v0, u_lo,
-                                u_hi, v_lo, v_hi, o0, o1, o2, d0, d1, d2, tmin, best_t,
-                                dirs[i]) == math.inf:
-            continue
-        # 3. the root found lies beside the leaf and is the only one of the widened region
-        if ok and not inside and _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
-            continue
-        # 4. split the leaf for this ray
-        new_t = _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t,
-                       u_lo, u_hi, v_lo, v_hi, centre[k], tangents[k], dirs[i], domain[0],
-                       retry_depth,
-                       max_iter, tol, pad, any_hit, sub, rec, m, b, trial, best, counts)
+        new_t = _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre, i,
+                      tstack[top, 0], tstack[top, 1], o0, o1, o2, d0, d1, d2, tmin, best_t,
+                      any_hit, max_iter, tol, retry_depth, pad, sub, rec, m, b, trial, best,
+                      counts)
         if new_t < best_t:
             best_t = new_t
             found = True
@@ -530,24 +554,289 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
     return found
 
 
+@numba.njit(inline="always", **_JIT)
+def _cone_enter(dirs, slabs, i, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad):
+    """``(t0, t1)``: bounds of the t at which any ray ``o + t d`` with d in the box
+    ``[d_lo, d_hi]`` (and t in [tmin, tmax], tmin >= 0) can be inside node i's slabs;
+    t0 > t1 when none can. For each slab, with M = m·d over the box (an interval) and the
+    slab [lo, hi] padded as in :func:`_enter`, the t >= 0 with t·M meeting [lo − m·o,
+    hi − m·o] are those with t·M_lo <= hi − m·o and t·M_hi >= lo − m·o; the slabs' ranges
+    are intersected (a superset of what any one ray can meet, as each slab may take its own
+    d). M and the slab are padded by ``pad`` + 8u relative to their terms (8u covers the
+    rounding of m·o, m·d and the sums, whatever ``pad`` is), every quotient by 4u: the
+    bounds hold in exact arithmetic.
+    With ``tmin >= 0`` only."""
+    t0 = tmin
+    t1 = tmax
+    for k in range(3):
+        lo = slabs[i, k, 0]
+        hi = slabs[i, k, 1]
+        if not lo <= hi:                 # an empty part
+            return math.inf, -math.inf
+        m0, m1, m2 = dirs[i, k, 0], dirs[i, k, 1], dirs[i, k, 2]
+        x0, y0 = m0 * d_lo[0], m0 * d_hi[0]
+        x1, y1 = m1 * d_lo[1], m1 * d_hi[1]
+        x2, y2 = m2 * d_lo[2], m2 * d_hi[2]
+        w = (pad + 8.0 * _UNIT) * (max(abs(x0), abs(y0)) + max(abs(x1), abs(y1))
+                                   + max(abs(x2), abs(y2))) + 1e-300
+        m_lo = min(x0, y0) + min(x1, y1) + min(x2, y2) - w
+        m_hi = max(x0, y0) + max(x1, y1) + max(x2, y2) + w
+        mo = m0 * o0 + m1 * o1 + m2 * o2
+        e = (pad * (abs(mo) + abs(lo) + abs(hi))
+             + 8.0 * _UNIT * (abs(m0 * o0) + abs(m1 * o1) + abs(m2 * o2) + abs(lo) + abs(hi))
+             + 1e-300)
+        top = hi + e - mo                # t·M_lo <= top
+        bot = lo - e - mo                # t·M_hi >= bot
+        if m_lo > 0.0:
+            q = top / m_lo
+            t1 = min(t1, q + 4.0 * _UNIT * abs(q) + 1e-300)
+        elif top < 0.0:
+            if m_lo == 0.0:
+                return math.inf, -math.inf
+            q = top / m_lo
+            t0 = max(t0, q - 4.0 * _UNIT * abs(q) - 1e-300)
+        if m_hi < 0.0:
+            q = bot / m_hi
+            t1 = min(t1, q + 4.0 * _UNIT * abs(q) + 1e-300)
+        elif bot > 0.0:
+            if m_hi == 0.0:
+                return math.inf, -math.inf
+            q = bot / m_hi
+            t0 = max(t0, q - 4.0 * _UNIT * abs(q) - 1e-300)
+        if not t0 <= t1:
+            return math.inf, -math.inf
+    return t0, t1
+
+
+@numba.njit(**_JIT)
+def _tile_leaves(dirs, slabs, children, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad, budget, stack,
+                 leaves, entry):
+    """The leaves that some ray of a tile (one origin, directions in the box
+    ``[d_lo, d_hi]``) can enter, in ``leaves[:n]`` ordered by ``entry`` (a lower bound of
+    the t at which any of the tile's rays enters each, :func:`_cone_enter`). Returns
+    ``(n, nodes tested)``; n = -1 when more leaves than ``leaves`` holds or more than
+    ``budget`` nodes were tested (a tile too wide to gain from one walk)."""
+    t0, t1 = _cone_enter(dirs, slabs, 0, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad)
+    if not t0 <= t1:
+        return 0, 1
+    if children[0, 0] < 0:               # the root is the only part
+        leaves[0] = 0
+        entry[0] = t0
+        return 1, 1
+    stack[0] = 0
+    top = 1
+    n = 0
+    tested = 1
+    while top > 0:
+        top -= 1
+        i = stack[top]
+        c = children[i, 0]
+        if c >= 0:
+            for child in range(c, c + 2):
+                a0, a1 = _cone_enter(dirs, slabs, child, o0, o1, o2, d_lo, d_hi, tmin, tmax,
+                                     pad)
+                tested += 1
+                if tested > budget:
+                    return -1, tested
+                if a0 <= a1:
+                    if children[child, 0] >= 0:
+                        if top >= stack.shape[0]:
+                            return -1, tested
+                        stack[top] = child
+                        top += 1
+                        continue
+                    if n >= leaves.shape[0]:
+                        return -1, tested
+                    # insertion by entry (the walk is roughly near-first: short moves)
+                    j = n
+                    while j > 0 and entry[j - 1] > a0:
+                        leaves[j] = leaves[j - 1]
+                        entry[j] = entry[j - 1]
+                        j -= 1
+                    leaves[j] = child
+                    entry[j] = a0
+                    n += 1
+    return n, tested
+
+
+@numba.njit(**_JIT)
+def _tile_slabs(dirs, slabs, leaves, n, o0, o1, o2, pad, shifted):
+    """For the tile's leaves ``leaves[:n]``, what :func:`_enter` computes from the shared
+    origin alone, once for the tile: per slab k the direction m and the padded slab's ends
+    less m·o, ``shifted[j] = (m, lo − e − m·o, hi + e − m·o) × 3`` (the same operations in
+    the same order, so :func:`_enter_shifted` gives :func:`_enter`'s very numbers)."""
+    for j in range(n):
+        i = leaves[j]
+        for k in range(3):
+            m0, m1, m2 = dirs[i, k, 0], dirs[i, k, 1], dirs[i, k, 2]
+            lo = slabs[i, k, 0]
+            hi = slabs[i, k, 1]
+            mo = m0 * o0 + m1 * o1 + m2 * o2
+            e = pad * (abs(mo) + abs(lo) + abs(hi)) + 1e-300
+            lo -= e
+            hi += e
+            shifted[j, 5 * k] = m0
+            shifted[j, 5 * k + 1] = m1
+            shifted[j, 5 * k + 2] = m2
+            shifted[j, 5 * k + 3] = lo - mo
+            shifted[j, 5 * k + 4] = hi - mo
+
+
+@numba.njit(inline="always", **_JIT)
+def _enter_shifted(shifted, j, d0, d1, d2):
+    """:func:`_enter` of the tile's leaf j for a ray of the tile (:func:`_tile_slabs`)."""
+    t0 = -math.inf
+    t1 = math.inf
+    for k in range(3):
+        md = shifted[j, 5 * k] * d0 + shifted[j, 5 * k + 1] * d1 + shifted[j, 5 * k + 2] * d2
+        lo = shifted[j, 5 * k + 3]
+        hi = shifted[j, 5 * k + 4]
+        if md == 0.0:
+            if lo > 0.0 or hi < 0.0:
+                return math.inf, -math.inf
+            continue
+        a = lo / md
+        b = hi / md
+        if a > b:
+            a, b = b, a
+        if a > t0:
+            t0 = a
+        if b < t1:
+            t1 = b
+        if t0 > t1:
+            return t0, t1
+    return t0, t1
+
+
+@numba.njit(**_JIT)
+def trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
+                 leaves, entry, shifted, n, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit,
+                 max_iter, tol, retry_depth, pad, sub, rec, m, b, trial, best, counts):
+    """:func:`trace_one` for a ray of a tile: instead of the tree, the tile's leaves
+    ``leaves[:n]`` (:func:`_tile_leaves`, ordered by a lower bound ``entry`` of the t at
+    which any ray of the tile enters them), each tested with the ray's own slab test
+    (:func:`_enter_shifted`); the walk stops at the first leaf that begins beyond the best
+    hit."""
+    best[T] = math.inf
+    best_t = tmax
+    found = False
+    for j in range(n):
+        if entry[j] > best_t:
+            break
+        t0, t1 = _enter_shifted(shifted, j, d0, d1, d2)
+        counts[NODES] += 1
+        if not (t0 <= t1 and t1 >= tmin and t0 <= best_t):
+            continue
+        new_t = _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
+                      leaves[j], t0, t1, o0, o1, o2, d0, d1, d2, tmin, best_t, any_hit,
+                      max_iter, tol, retry_depth, pad, sub, rec, m, b, trial, best, counts)
+        if new_t < best_t:
+            best_t = new_t
+            found = True
+            if any_hit:
+                return True
+    return found
+
+
+@numba.njit(**_JIT)
+def _tile(origins, directions, tmin, tmax, order, r0, r1, d_lo, d_hi):
+    """Whether rays ``order[r0:r1]`` form a tile (one origin, finite directions, tmin >= 0);
+    their directions' box goes to ``d_lo``, ``d_hi``. Returns (tile?, smallest tmin, largest
+    tmax)."""
+    lo_t = math.inf
+    hi_t = -math.inf
+    first = order[r0]
+    for j in range(3):
+        d_lo[j] = math.inf
+        d_hi[j] = -math.inf
+    for q in range(r0, r1):
+        r = order[q]
+        for j in range(3):
+            x = directions[r, j]
+            if origins[r, j] != origins[first, j] or not math.isfinite(x):
+                return False, 0.0, 0.0
+            d_lo[j] = min(d_lo[j], x)
+            d_hi[j] = max(d_hi[j], x)
+        lo_t = min(lo_t, tmin[r])
+        hi_t = max(hi_t, tmax[r])
+    return lo_t >= 0.0, lo_t, hi_t
+
+
+@numba.njit(**_JIT)
+def tile_cells(directions, c0, c1, c2, e, f):
+    """Rays grouped into tiles of nearby directions: their central projection
+    ``(d·e / d·c, d·f / d·c)`` cut into a grid of cells of about :data:`CHUNK` rays, the
+    rays of each cell (in their given order, at most CHUNK a tile) one tile. Returns
+    ``(order, starts)``: tile k is ``order[starts[k]:starts[k + 1]]``; rays behind the
+    centre c or with undefined directions come last, in tiles of their own. A counting
+    sort: linear in the rays."""
+    n = directions.shape[0]
+    x = np.empty(n)
+    y = np.empty(n)
+    x_lo, x_hi, y_lo, y_hi = math.inf, -math.inf, math.inf, -math.inf
+    for r in range(n):
+        d0, d1, d2 = directions[r, 0], directions[r, 1], directions[r, 2]
+        w = d0 * c0 + d1 * c1 + d2 * c2
+        a = (d0 * e[0] + d1 * e[1] + d2 * e[2]) / w
+        b = (d0 * f[0] + d1 * f[1] + d2 * f[2]) / w
+        if w > 0.0 and math.isfinite(a) and math.isfinite(b):
+            x[r], y[r] = a, b
+            x_lo, x_hi = min(x_lo, a), max(x_hi, a)
+            y_lo, y_hi = min(y_lo, b), max(y_hi, b)
+        else:
+            x[r] = math.nan
+    wx = max(x_hi - x_lo, 1e-300)
+    wy = max(y_hi - y_lo, 1e-300)
+    cells = max(1.0, n / CHUNK)
+    gx = max(1, min(4096, int(math.sqrt(cells * wx / wy) + 0.5))) if x_lo <= x_hi else 1
+    gy = max(1, min(4096, int(cells / gx + 0.5)))
+    cell = np.empty(n, np.int64)
+    count = np.zeros(gx * gy + 2, np.int64)
+    for r in range(n):
+        if x[r] == x[r]:
+            ix = min(gx - 1, int((x[r] - x_lo) / wx * gx))
+            iy = min(gy - 1, int((y[r] - y_lo) / wy * gy))
+            cell[r] = iy * gx + ix
+        else:
+            cell[r] = gx * gy
+        count[cell[r] + 1] += 1
+    for k in range(1, gx * gy + 2):
+        count[k] += count[k - 1]
+    order = np.empty(n, np.int64)
+    fill = count.copy()
+    tiles = 0
+    for k in range(gx * gy + 1):
+        tiles += (count[k + 1] - count[k] + CHUNK - 1) // CHUNK
+    for r in range(n):
+        order[fill[cell[r]]] = r
+        fill[cell[r]] += 1
+    starts = np.empty(tiles + 1, np.int64)
+    t = 0
+    for k in range(gx * gy + 1):
+        for q in range(count[k], count[k + 1], CHUNK):
+            starts[t] = q
+            t += 1
+    starts[t] = n
+    return order, starts
+
+
 _TRACE_SIG = types.void(
     POINT_FN, INTERVAL_FN, types.float64[::1],
     types.float64[:, ::1], types.float64[:, :, ::1], types.float64[:, :, ::1],
     types.int32[:, ::1], types.int32[::1], types.float64[:, ::1], types.float64[:, ::1],
     types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1], types.float64[::1],
     types.float64[::1], types.boolean, types.int64, types.float64[::1], types.int64,
-    types.float64, types.float64[:, ::1], types.int64[:, ::1])
+    types.float64, types.boolean, types.int64[::1], types.int64[::1], types.float64[:, ::1],
+    types.int64[:, ::1])
 
 
 @njit_first_class(_TRACE_SIG, parallel=True, **_JIT)
 def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
            centre, origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
-           hits, counts):
-    n = origins.shape[0]
-    chunks = (n + CHUNK - 1) // CHUNK
-    for c in prange(chunks):
+           tiles, order, starts, hits, counts):
+    for c in prange(starts.shape[0] - 1):
         stack = np.empty(STACK, np.int64)
-        tstack = np.empty(STACK)
+        tstack = np.empty((STACK, 2))
         sub = np.empty((RETRY_STACK, 6))
         rec = np.empty(enc.RECORD)
         m = np.empty((1, 3, 3))       # one sub-part's slabs, in the tree's layout
@@ -555,17 +844,83 @@ def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx
         trial = np.empty(HIT_FIELDS)
         best = np.empty(HIT_FIELDS)
         cnt = np.zeros(COUNT_FIELDS, np.int64)
-        for r in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
+        leaves = np.empty(TILE_LEAVES, np.int64)
+        entry = np.empty(TILE_LEAVES)
+        shifted = np.empty((TILE_LEAVES, 15))
+        d_lo = np.empty(3)
+        d_hi = np.empty(3)
+        r0 = starts[c]
+        r1 = starts[c + 1]
+        first = order[r0]
+        listed = -1
+        walked = 0
+        if tiles:
+            ok, lo_t, hi_t = _tile(origins, directions, tmin, tmax, order, r0, r1, d_lo,
+                                   d_hi)
+            if ok:
+                listed, walked = _tile_leaves(dirs, slabs, children, origins[first, 0],
+                                              origins[first, 1], origins[first, 2], d_lo, d_hi,
+                                              lo_t, hi_t, pad, TILE_BUDGET * (r1 - r0),
+                                              stack, leaves, entry)
+                _tile_slabs(dirs, slabs, leaves, listed, origins[first, 0],
+                            origins[first, 1], origins[first, 2], pad, shifted)
+        for q in range(r0, r1):
+            r = order[q]
             cnt[:] = 0
-            trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
-                      tangents, centre, origins[r, 0], origins[r, 1], origins[r, 2],
-                      directions[r, 0], directions[r, 1], directions[r, 2], tmin[r], tmax[r],
-                      any_hit, max_iter,
-                      tol, retry_depth, pad, stack, tstack, sub, rec, m, b, trial, best, cnt)
+            if listed >= 0:
+                # the tile's shared walk: its root test for every ray, the rest shared
+                share = walked - 1
+                cnt[NODES] = 1 + share // (r1 - r0) + (1 if q - r0 < share % (r1 - r0) else 0)
+                trace_listed(point, interval, p, domain, dirs, leaf_index, approx,
+                             tangents, centre, leaves, entry, shifted, listed, origins[r, 0],
+                             origins[r, 1], origins[r, 2], directions[r, 0], directions[r, 1],
+                             directions[r, 2], tmin[r], tmax[r], any_hit, max_iter, tol,
+                             retry_depth, pad, sub, rec, m, b, trial, best, cnt)
+            else:
+                trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index,
+                          approx, tangents, centre, origins[r, 0], origins[r, 1],
+                          origins[r, 2], directions[r, 0], directions[r, 1], directions[r, 2],
+                          tmin[r], tmax[r], any_hit, max_iter, tol, retry_depth, pad, stack,
+                          tstack, sub, rec, m, b, trial, best, cnt)
             hits[r, :] = best
             if not best[T] < math.inf:
                 hits[r, 1:] = math.nan
             counts[r, :] = cnt
+
+
+def tiles_of(origins, directions, tiles: bool = True):
+    """``(order, starts)`` for :func:`_trace`: tiles of nearby directions
+    (:func:`tile_cells`) where the rays share one origin and ``tiles`` is on, else runs of
+    :data:`CHUNK` rays in their given order.
+
+    Examples
+    --------
+    The rays of a 16 × 16 image, row by row, become four blocks of 8 × 8 pixels:
+
+    >>> d = np.array([[x - 7.5, y - 7.5, 100.0] for y in range(16) for x in range(16)])
+    >>> order, starts = tiles_of(np.zeros((256, 3)), d)
+    >>> first = d[order[starts[0]:starts[1]]]
+    >>> len(starts) - 1, len(first), np.ptp(first[:, 0]), np.ptp(first[:, 1])
+    (4, 64, np.float64(7.0), np.float64(7.0))
+    """
+    n = len(directions)
+    if tiles and n > CHUNK and np.all(origins[::max(1, n // 64)] == origins[0]):
+        sample = directions[:: max(1, n // 1024)]
+        with np.errstate(all="ignore"):
+            c = np.sum(sample / np.linalg.norm(sample, axis=1)[:, None], axis=0)
+            size = float(np.linalg.norm(c))
+        if math.isfinite(size) and size > 0:
+            c = c / size
+            # the grid's first axis along the step from the first ray to the second (an
+            # image's rows: its cells are then blocks of pixels), else any
+            e = directions[1] - directions[0]
+            e = e - (e @ c) * c
+            if not (np.all(np.isfinite(e)) and np.linalg.norm(e) > 0):
+                e = np.cross(c, np.eye(3)[np.argmin(np.abs(c))])
+            e = e / np.linalg.norm(e)
+            f = np.cross(c, e)
+            return tile_cells(directions, float(c[0]), float(c[1]), float(c[2]), e, f)
+    return np.arange(n, dtype=np.int64), np.append(np.arange(0, n, CHUNK), n).astype(np.int64)
 
 
 def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=None,
@@ -613,11 +968,14 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
     counts = np.empty((n, COUNT_FIELDS), np.int64)
     p = tree.params if tree.params.size else np.zeros(1)
     tol = np.array([options.newton_tolerance, tree.scale])
+    # tiles of nearby directions where the rays share an origin (each tile checks that
+    # its own rays do; a sample decides whether to group them)
+    order, starts = tiles_of(o, d, options.tiles)
     _trace(kernels.point, kernels.interval, np.ascontiguousarray(p, dtype=np.float64),
            tree.domain, tree.directions, tree.slabs, tree.children, tree.leaf_index,
            tree.approx, tree.tangents, tree.centre, o, d, lo, hi, bool(any_hit),
            int(options.max_iterations), tol, int(options.retry_depth), float(options.slab_pad),
-           hits, counts)
+           bool(options.tiles), order, starts, hits, counts)
     return hits, counts
 
 

@@ -81,23 +81,26 @@ def _scaled(d_lo, d_hi, x_lo, x_hi):
     return lo, hi, max(max(abs(a), abs(b)), max(abs(c), abs(e)))
 
 
-@numba.njit(**_JIT)
-def offset_bounds(m0, m1, m2, centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2):
-    """Rigorous bounds of m·(s(u, v) − o) over the box [a_lo, a_hi]×[c_lo, c_hi] of a part
-    with centre (u0, v0), S0 = ``centre`` ⊇ s(u0, v0) and S_u = ``su``, S_v = ``sv`` enclosing
-    the derivatives over a part that holds the box: the mean value form of Eq. (2.7),
-    ``m·S0 + (U − u0)(m·S_u) + (V − v0)(m·S_v) − m·o``, in floats widened once.
-
-    Terms: 3 (m·S0) + 2·(3 products of three factors) + 3 (m·o), and the differences
-    U − u0, V − v0, each one more rounding: N + k ≤ 16.
-    """
+@numba.njit(inline="always", **_JIT)
+def _offset(m0, m1, m2, c0, c1, c2, c3, c4, c5, su0, su1, su2, su3, su4, su5, sv0, sv1, sv2,
+            sv3, sv4, sv5, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2):
+    """:func:`offset_bounds` with the interval vectors as scalars (bounds x_lo, x_hi, …)."""
     du_lo = a_lo - u0
     du_hi = a_hi - u0
     dv_lo = c_lo - v0
     dv_hi = c_hi - v0
-    c_lo_, c_hi_, tc = dot_bounds(m0, m1, m2, centre)
-    u_lo_, u_hi_, tu = dot_bounds(m0, m1, m2, su)
-    v_lo_, v_hi_, tv = dot_bounds(m0, m1, m2, sv)
+    l0, h0, t0 = _lo_hi(m0, c0, c1)
+    l1, h1, t1 = _lo_hi(m1, c2, c3)
+    l2, h2, t2 = _lo_hi(m2, c4, c5)
+    c_lo_, c_hi_, tc = l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
+    l0, h0, t0 = _lo_hi(m0, su0, su1)
+    l1, h1, t1 = _lo_hi(m1, su2, su3)
+    l2, h2, t2 = _lo_hi(m2, su4, su5)
+    u_lo_, u_hi_, tu = l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
+    l0, h0, t0 = _lo_hi(m0, sv0, sv1)
+    l1, h1, t1 = _lo_hi(m1, sv2, sv3)
+    l2, h2, t2 = _lo_hi(m2, sv4, sv5)
+    v_lo_, v_hi_, tv = l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
     x_lo, x_hi, tx = _scaled(du_lo, du_hi, u_lo_, u_hi_)
     y_lo, y_hi, ty = _scaled(dv_lo, dv_hi, v_lo_, v_hi_)
     mo = m0 * o0 + m1 * o1 + m2 * o2
@@ -110,6 +113,21 @@ def offset_bounds(m0, m1, m2, centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi, o0
     return c_lo_ + x_lo + y_lo - mo - e, c_hi_ + x_hi + y_hi - mo + e
 
 
+@numba.njit(**_JIT)
+def offset_bounds(m0, m1, m2, centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2):
+    """Rigorous bounds of m·(s(u, v) − o) over the box [a_lo, a_hi]×[c_lo, c_hi] of a part
+    with centre (u0, v0), S0 = ``centre`` ⊇ s(u0, v0) and S_u = ``su``, S_v = ``sv`` enclosing
+    the derivatives over a part that holds the box: the mean value form of Eq. (2.7),
+    ``m·S0 + (U − u0)(m·S_u) + (V − v0)(m·S_v) − m·o``, in floats widened once.
+
+    Terms: 3 (m·S0) + 2·(3 products of three factors) + 3 (m·o), and the differences
+    U − u0, V − v0, each one more rounding: N + k ≤ 16.
+    """
+    return _offset(m0, m1, m2, centre[0], centre[1], centre[2], centre[3], centre[4],
+                   centre[5], su[0], su[1], su[2], su[3], su[4], su[5], sv[0], sv[1], sv[2],
+                   sv[3], sv[4], sv[5], u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2)
+
+
 @numba.njit(inline="always", **_JIT)
 def _quotient(x_lo, x_hi, y_lo, y_hi):
     """Bounds of [x_lo, x_hi] / [y_lo, y_hi] for 0 < y_lo <= y_hi, widened by 4u (each
@@ -117,6 +135,35 @@ def _quotient(x_lo, x_hi, y_lo, y_hi):
     lo = x_lo / (y_hi if x_lo >= 0.0 else y_lo)
     hi = x_hi / (y_lo if x_hi >= 0.0 else y_hi)
     return lo - 4.0 * UNIT * abs(lo) - TINY, hi + 4.0 * UNIT * abs(hi) + TINY
+
+
+@numba.njit(**_JIT)
+def _own_frame(c0, c1, c2, c3, c4, c5, su0, su1, su2, su3, su4, su5, sv0, sv1, sv2, sv3, sv4,
+               sv5, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1, d2, tmin, tmax):
+    """The ray's own frame of :func:`ray_entry`: ``(t_lo, t_hi)`` within [tmin, tmax], or
+    (inf, -inf) when the part's extent along p1 or p2 excludes 0."""
+    p0, p1, p2, q0, q1, q2 = perpendiculars(d0, d1, d2)
+    g_lo, g_hi = _offset(p0, p1, p2, c0, c1, c2, c3, c4, c5, su0, su1, su2, su3, su4, su5,
+                         sv0, sv1, sv2, sv3, sv4, sv5, u0, v0, a_lo, a_hi, c_lo, c_hi,
+                         o0, o1, o2)
+    if g_lo > 0.0 or g_hi < 0.0:
+        return math.inf, -math.inf
+    h_lo, h_hi = _offset(q0, q1, q2, c0, c1, c2, c3, c4, c5, su0, su1, su2, su3, su4, su5,
+                         sv0, sv1, sv2, sv3, sv4, sv5, u0, v0, a_lo, a_hi, c_lo, c_hi,
+                         o0, o1, o2)
+    if h_lo > 0.0 or h_hi < 0.0:
+        return math.inf, -math.inf
+    t_lo = tmin
+    t_hi = tmax
+    w_lo, w_hi = _offset(d0, d1, d2, c0, c1, c2, c3, c4, c5, su0, su1, su2, su3, su4, su5,
+                         sv0, sv1, sv2, sv3, sv4, sv5, u0, v0, a_lo, a_hi, c_lo, c_hi,
+                         o0, o1, o2)
+    dd = d0 * d0 + d1 * d1 + d2 * d2          # within 3u of d·d (positive terms)
+    if dd > 0.0 and math.isfinite(dd) and w_lo <= w_hi:
+        x_lo, x_hi = _quotient(w_lo, w_hi, dd * (1.0 - 4.0 * UNIT), dd * (1.0 + 4.0 * UNIT))
+        t_lo = max(t_lo, x_lo)
+        t_hi = min(t_hi, x_hi)
+    return t_lo, t_hi
 
 
 @numba.njit(**_JIT)
@@ -133,24 +180,12 @@ def ray_entry(centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1
     parallelepiped directions, Sect. 2: the normal slab is thin), whose t-ranges are
     intersected with the first as in the tree's slab test.
     """
-    p0, p1, p2, q0, q1, q2 = perpendiculars(d0, d1, d2)
-    g_lo, g_hi = offset_bounds(p0, p1, p2, centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi,
-                               o0, o1, o2)
-    if g_lo > 0.0 or g_hi < 0.0:
+    t_lo, t_hi = _own_frame(centre[0], centre[1], centre[2], centre[3], centre[4], centre[5],
+                            su[0], su[1], su[2], su[3], su[4], su[5], sv[0], sv[1], sv[2],
+                            sv[3], sv[4], sv[5], u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2,
+                            d0, d1, d2, tmin, tmax)
+    if t_lo > t_hi:
         return math.inf
-    h_lo, h_hi = offset_bounds(q0, q1, q2, centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi,
-                               o0, o1, o2)
-    if h_lo > 0.0 or h_hi < 0.0:
-        return math.inf
-    t_lo = tmin
-    t_hi = tmax
-    w_lo, w_hi = offset_bounds(d0, d1, d2, centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi,
-                               o0, o1, o2)
-    dd = d0 * d0 + d1 * d1 + d2 * d2          # within 3u of d·d (positive terms)
-    if dd > 0.0 and math.isfinite(dd) and w_lo <= w_hi:
-        x_lo, x_hi = _quotient(w_lo, w_hi, dd * (1.0 - 4.0 * UNIT), dd * (1.0 + 4.0 * UNIT))
-        t_lo = max(t_lo, x_lo)
-        t_hi = min(t_hi, x_hi)
     for k in range(frame.shape[0]):
         m0, m1, m2 = frame[k, 0], frame[k, 1], frame[k, 2]
         lo, hi = offset_bounds(m0, m1, m2, centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi,
@@ -167,6 +202,24 @@ def ray_entry(centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1
             continue
         t_lo = max(t_lo, x_lo)
         t_hi = min(t_hi, x_hi)
+    if t_hi < tmin or t_lo >= tmax or t_lo > t_hi:
+        return math.inf
+    return max(t_lo, tmin)
+
+
+@numba.njit(**_JIT)
+def leaf_entry(centre, tangents, k, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1, d2,
+               tmin, tmax):
+    """:func:`ray_entry` in the ray's own frame only, for leaf ``k`` of a tree (S0 =
+    ``centre[k]``, S_u, S_v = ``tangents[k]``): the caller has intersected [tmin, tmax) with
+    the leaf's own slab range (the tree's slab test), which is what the frame slabs would
+    add."""
+    t_lo, t_hi = _own_frame(centre[k, 0], centre[k, 1], centre[k, 2], centre[k, 3],
+                            centre[k, 4], centre[k, 5], tangents[k, 0], tangents[k, 1],
+                            tangents[k, 2], tangents[k, 3], tangents[k, 4], tangents[k, 5],
+                            tangents[k, 6], tangents[k, 7], tangents[k, 8], tangents[k, 9],
+                            tangents[k, 10], tangents[k, 11], u0, v0, a_lo, a_hi, c_lo, c_hi,
+                            o0, o1, o2, d0, d1, d2, tmin, tmax)
     if t_hi < tmin or t_lo >= tmax or t_lo > t_hi:
         return math.inf
     return max(t_lo, tmin)

@@ -261,4 +261,6 @@ def test_no_tree_cache_option_builds_afresh_and_progress_is_offered(trees, tmp_p
     finally:
         tree_cache.build_tree = build
     assert len(seen) == 2 and not list(trees.glob("*.npz"))     # built twice, nothing stored
-    assert callable(seen[0]) and seen[1] is None      # a bar unless --quiet
+    # a bar unless --quiet; quiet, a reporter without a bar that only lets Ctrl-C through
+    assert seen[0].__qualname__.startswith("_tree_bar")
+    assert seen[1].__qualname__.startswith("_tree_checkpoints")
