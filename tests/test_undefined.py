@@ -110,9 +110,15 @@ def test_pow_of_a_negative_base_is_undefined_even_at_an_integer_exponent():
         assert np.all(np.isnan(s.evaluate(u0, np.ones(3))[0][:, 2]))
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11, open: on the ±1e300 domain of z = u*v the "
-                   "picture is blank (0 hits at 24x18) with this session's tracer and camera; "
-                   "cause not yet diagnosed")
+#: Why the ±1e300 domain still gives a blank picture (issue 11, open).
+HUGE_DOMAIN = ("issue 11, open: on the ±1e300 domain of z = u*v the tree stops at max_parts "
+               "(1e6 parts) with leaves 2e297 wide; the framed finite part near the origin "
+               "lies inside leaves whose centre value overflows (z = u0*v0 = inf), so Newton "
+               "has no finite start and every ray fails with 0 steps (24x18: 0 hits, 5e6 "
+               "failed runs). Needs subdivision that follows the finite part (or the view), "
+               "not a tracer fix")
+
+@pytest.mark.xfail(strict=True, reason=HUGE_DOMAIN)
 def test_a_huge_domain_gives_finite_rays_and_a_verdict():
     """x = u, y = v, z = u*v over +-1e300 (z overflows beyond the axes) and x = 1e300*u:
     the automatic camera is finite, verify ends with a verdict (no traceback: the rays are
@@ -208,9 +214,7 @@ def test_the_automatic_camera_frames_the_finite_part():
 
 # -- values beyond float32 ----------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason="issue 11, open: on the ±1e300 domain of z = u*v the "
-                   "picture is blank (0 hits at 24x18) with this session's tracer and camera; "
-                   "cause not yet diagnosed")
+@pytest.mark.xfail(strict=True, reason=HUGE_DOMAIN)
 def test_values_beyond_float32_are_stored_as_the_largest_float32_with_a_warning(tmp_path,
                                                                                 capsys):
     """An EXR of the +-1e300 domain: the hits' uv (and depths) beyond float32 are stored as
