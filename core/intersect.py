@@ -71,6 +71,10 @@ ITERATIONS, NODES, RETRIES, FAILURES = 0, 1, 2, 3
 COUNT_FIELDS = 4
 
 _JIT = {"cache": True, "error_model": "numpy"}
+#: The per-ray functions allocate nothing: compiled without numba's reference counting
+#: (``_nrt``), whose atomic increments and decrements on every array argument cost more
+#: than a leaf's Newton iteration.
+_HOT = {**_JIT, "_nrt": False}
 #: The zero interval vector (S_u = S_v = 0 turns a mean value test into a box test).
 _ZERO = np.zeros(6)
 #: The axes, the frame of a box test.
@@ -78,7 +82,7 @@ _AXES = np.eye(3)
 _ZERO12 = np.zeros(12)
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **_HOT)
 def _enter(dirs, slabs, i, o0, o1, o2, d0, d1, d2, pad):
     """``(t0, t1)``: the ray's parameter range inside node i's slabs (t0 > t1: missed)."""
     t0 = -math.inf
@@ -111,12 +115,12 @@ def _enter(dirs, slabs, i, o0, o1, o2, d0, d1, d2, pad):
     return t0, t1
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **_HOT)
 def _clamp(x, lo, hi):
     return lo if x < lo else (hi if x > hi else x)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def _start(s0, s1, s2, a0, a1, a2, b0, b1, b2, u0, v0, o0, o1, o2, d0, d1, d2):
     """Intersect the ray with the parallelogram s0 + a·s_u + b·s_v: ``(u0 + a, v0 + b, t)``.
 
@@ -144,7 +148,7 @@ def _start(s0, s1, s2, a0, a1, a2, b0, b1, b2, u0, v0, o0, o1, o2, d0, d1, d2):
 BACKTRACKS = 30
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **_HOT)
 def _finite9(q):
     """Whether s and both tangents are finite (the formulas defined, no overflow)."""
     ok = True
@@ -153,7 +157,7 @@ def _finite9(q):
     return ok
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter,
             tol, out, patient=False):
     """Newton on F = s(u,v) - o - t d, clamped to the part. Returns (converged, steps);
@@ -235,7 +239,7 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
     return converged, steps
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def _step(a0, a1, a2, b0, b1, b2, d0, d1, d2, r0, r1, r2):
     """``(ok, du, dv, dt)`` solving [s_u, s_v, -d] (du, dv, dt) = r (r = -F).
 
@@ -284,7 +288,7 @@ def _step(a0, a1, a2, b0, b1, b2, d0, d1, d2, r0, r1, r2):
     return ok, du, dv, dt
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
     """Whether the ray (direction d) meets the part [u_lo,u_hi]×[v_lo,v_hi] at most once.
 
@@ -301,7 +305,7 @@ def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
                           r[16], r[17], d0, d1, d2)
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **_HOT)
 def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, tangents, frame, u0,
                    v0, o0, o1, o2, d0, d1, d2, tmin, tmax):
     """Push the quarters of [a_lo,a_hi]×[c_lo,c_hi] that the ray may meet before ``tmax``
@@ -326,7 +330,8 @@ def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, tangents, fr
         # insertion: keep rows start..top ordered by decreasing t
         j = top
         while j > start and sub[j - 1, 5] < t:
-            sub[j, :] = sub[j - 1, :]
+            for f in range(6):
+                sub[j, f] = sub[j - 1, f]
             j -= 1
         sub[j, 0], sub[j, 1], sub[j, 2], sub[j, 3] = q_lo, q_hi, r_lo, r_hi
         sub[j, 4], sub[j, 5] = depth, t
@@ -334,7 +339,7 @@ def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, tangents, fr
     return top
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi, v_lo, v_hi,
            centre, tangents, frame, root, depth_max, max_iter, tol, pad, any_hit, sub, rec, m, b,
            trial, best, counts):
@@ -404,7 +409,8 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
                 alone = _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2)
             if tmin <= trial[T] < best_t:
                 best_t = trial[T]
-                best[:] = trial
+                for f in range(HIT_FIELDS):
+                    best[f] = trial[f]
                 if any_hit:
                     return best_t
         else:
@@ -429,7 +435,7 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
     return best_t
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre, i, t_in,
           t_out, o0, o1, o2, d0, d1, d2, tmin, best_t, any_hit, max_iter, tol, retry_depth, pad,
           sub, rec, m, b, trial, best, counts):
@@ -468,7 +474,8 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
         inside = u_lo <= trial[U] <= u_hi and v_lo <= trial[V] <= v_hi
         if tmin <= trial[T] < best_t:
             best_t = trial[T]
-            best[:] = trial
+            for f in range(HIT_FIELDS):
+                best[f] = trial[f]
             nearer = True
             if any_hit:
                 return best_t
@@ -498,7 +505,7 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
                   pad, any_hit, sub, rec, m, b, trial, best, counts)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
               centre, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
               stack, tstack, sub, rec, m, b, trial, best, counts):
@@ -554,7 +561,7 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
     return found
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **_HOT)
 def _cone_enter(dirs, slabs, i, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad):
     """``(t0, t1)``: bounds of the t at which any ray ``o + t d`` with d in the box
     ``[d_lo, d_hi]`` (and t in [tmin, tmax], tmin >= 0) can be inside node i's slabs;
@@ -608,7 +615,7 @@ def _cone_enter(dirs, slabs, i, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad):
     return t0, t1
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def _tile_leaves(dirs, slabs, children, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad, budget, stack,
                  leaves, entry):
     """The leaves that some ray of a tile (one origin, directions in the box
@@ -659,7 +666,7 @@ def _tile_leaves(dirs, slabs, children, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad,
     return n, tested
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def _tile_slabs(dirs, slabs, leaves, n, o0, o1, o2, pad, shifted):
     """For the tile's leaves ``leaves[:n]``, what :func:`_enter` computes from the shared
     origin alone, once for the tile: per slab k the direction m and the padded slab's ends
@@ -682,7 +689,7 @@ def _tile_slabs(dirs, slabs, leaves, n, o0, o1, o2, pad, shifted):
             shifted[j, 5 * k + 4] = hi - mo
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **_HOT)
 def _enter_shifted(shifted, j, d0, d1, d2):
     """:func:`_enter` of the tile's leaf j for a ray of the tile (:func:`_tile_slabs`)."""
     t0 = -math.inf
@@ -708,7 +715,7 @@ def _enter_shifted(shifted, j, d0, d1, d2):
     return t0, t1
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
                  leaves, entry, shifted, n, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit,
                  max_iter, tol, retry_depth, pad, sub, rec, m, b, trial, best, counts):
@@ -738,7 +745,7 @@ def trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents,
     return found
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_HOT)
 def _tile(origins, directions, tmin, tmax, order, r0, r1, d_lo, d_hi):
     """Whether rays ``order[r0:r1]`` form a tile (one origin, finite directions, tmin >= 0);
     their directions' box goes to ``d_lo``, ``d_hi``. Returns (tile?, smallest tmin, largest

@@ -26,7 +26,9 @@ import math
 
 import numba
 
-_JIT = {"cache": True, "error_model": "numpy"}
+#: Nothing here allocates: compiled without numba's reference counting (``_nrt``), whose
+#: atomic operations on every array argument would cost more than the bounds themselves.
+_JIT = {"cache": True, "error_model": "numpy", "_nrt": False}
 
 #: Unit roundoff of float64.
 UNIT = 2.0 ** -53
