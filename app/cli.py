@@ -155,7 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
         "around the defaults; time each setting (compile, build, trace) and judge it against "
         "the certified reference; print a table, write the CSV and a plot of error against "
         "time with the Pareto front. Embree on N x N tessellations goes on the same axes when "
-        "the optional embreex package is installed.")
+        "the optional embreex package is installed, and POV-Ray's parametric object at a few "
+        "accuracies when povray is installed (rendered on this machine, one thread, at --size, "
+        "its trace time scaled to --time-size).")
     o.add_argument("scene", metavar="SCENE")
     o.add_argument("-o", "--output", metavar="PLOT.png", help="the plot (default: none)")
     o.add_argument("--csv", metavar="TABLE.csv", help="the table as CSV")
@@ -166,6 +168,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="image size whose primary rays are timed (default 640x480)")
     o.add_argument("--meshes", type=_count_positive, nargs="*", default=[16, 64, 256],
                    metavar="N", help="Embree tessellation sizes (default 16 64 256)")
+    o.add_argument("--povray", type=_positive, nargs="*", default=[0.01, 0.001, 0.0001],
+                   metavar="A", help="POV-Ray parametric accuracies (default 0.01 0.001 "
+                   "0.0001; none: no POV-Ray)")
+    o.add_argument("--povray-timeout", type=_positive, default=120.0, metavar="S",
+                   help="seconds one POV-Ray render may take (default 120)")
     add_cluster_option(o)
     o.set_defaults(run=cmd_tradeoff)
 
@@ -216,7 +223,7 @@ def cmd_tradeoff(args) -> int:
     from ..core.camera import primary_rays
     from ..core.scene import load_scene
     from ..core.tradeoff import pareto, run_sweep
-    from . import plots, tessellation
+    from . import plots, povray, tessellation
 
     scene = load_scene(args.scene)
     with together() as outputs:            # the plot and the table renamed together
@@ -240,9 +247,11 @@ def cmd_tradeoff(args) -> int:
             rows, ref = run_sweep(scene, width, height, progress=progress,
                                   time_size=args.time_size)
         bar.close()
-        if args.meshes and tessellation.available():
+        base = None
+        if (args.meshes and tessellation.available()) or (args.povray and povray.available()):
             from ..core.render import prepare
-            base = prepare(scene)
+            base = prepare(scene)             # the outside references run here, cluster or not
+        if args.meshes and tessellation.available():
             origin, dirs = primary_rays(base.camera, width, height)
             _, big = primary_rays(base.camera, *args.time_size)
             rows += tessellation.embree_rows(base, origin, dirs.reshape(-1, 3), ref, width,
@@ -250,6 +259,14 @@ def cmd_tradeoff(args) -> int:
         elif args.meshes:
             print("paratrace: note: embreex is not installed (pip install \".[bench]\"): no "
                   "tessellation on the axes", file=sys.stderr)
+        if args.povray and povray.available():
+            checkpoint()
+            rows += povray.povray_rows(
+                base, ref, width, height, args.povray, args.time_size, args.povray_timeout,
+                warn=lambda line: print(f"paratrace: warning: {line}", file=sys.stderr))
+        elif args.povray:
+            print("paratrace: note: povray is not installed (Debian: apt-get install povray): "
+                  "no POV-Ray points on the axes", file=sys.stderr)
         front = pareto(rows)
         print(f"{scene.name}: errors on {width}x{height} primary rays (reference in "
               f"{ref.seconds:.1f} s, {int((ref.status == 2).sum())} undecided), trace times on "

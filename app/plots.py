@@ -19,15 +19,15 @@ def write_tradeoff_plot(path, rows, front, title: str) -> None:
     errors = [r.error for r in rows if r.error > 0]
     floor = min(errors) / 10 if errors else 1e-16
     floor = min(floor, 1e-13)
-    styles = {"paratrace": ("o", "tab:blue"), "embree": ("s", "tab:red")}
-    for method, (marker, colour) in styles.items():
+    styles = {"paratrace": ("o", "tab:blue", "paratrace (exact method)"),
+              "embree": ("s", "tab:red", "Embree on an N×N tessellation"),
+              "povray": ("^", "tab:green", "POV-Ray parametric (accuracy, 1 thread)")}
+    for method, (marker, colour, label) in styles.items():
         sel = [r for r in rows if r.method == method]
         if not sel:
             continue
         xs = [max(r.seconds, 1e-4) for r in sel]
         ys = [max(r.error, floor) for r in sel]
-        label = "paratrace (exact method)" if method == "paratrace" else \
-            "Embree on an N×N tessellation"
         ax.scatter(xs, ys, marker=marker, color=colour, label=label, zorder=3)
         on_front = [f for r, f in zip(rows, front, strict=True) if r.method == method]
         for r, x, y, f in zip(sel, xs, ys, on_front, strict=True):
@@ -52,7 +52,7 @@ def write_tradeoff_plot(path, rows, front, title: str) -> None:
     ax.set_ylabel("mean depth error / scene size (a wrong hit or miss = 1)")
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="major", color="0.92")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png")

@@ -4,8 +4,9 @@ Usage: ``python benchmarks/trace.py [--surfaces torus raindrop cycloid] [--size 
 [--mesh 512] [--tolerances 0.25 0.1 0.05] [--pov 200x150]``. Embree comes from the optional
 ``embreex`` package (``pip install ".[bench]"``); without it that column is left out. POV-Ray
 3.7 (Debian package ``povray``), where installed, renders its ``parametric`` object with the
-same formulas and camera at the ``--pov`` size on one thread (it is far slower), and its rays
-per second per thread are compared with paratrace's on one thread.
+same formulas and pixel rays at the ``--pov`` size on one thread (it is far slower; the scene
+is ``paratrace.app.povray``'s, as in ``paratrace tradeoff``), and its rays per second per
+thread (from POV-Ray's trace time) are compared with paratrace's on one thread.
 
 For each surface, with the camera of its sample file, all primary rays of the image are
 intersected (no shading) with paratrace's tree on 1 and on 2 threads, and with Embree's BVH
@@ -24,10 +25,10 @@ import argparse
 import sys
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import numba
 import numpy as np
+from paratrace.app import povray
 from paratrace.core.camera import primary_rays
 from paratrace.core.config import TraceOptions, TreeOptions
 from paratrace.core.intersect import FAILURES, ITERATIONS, NODES, RETRIES, trace
@@ -71,53 +72,18 @@ def embree_rays_per_second(surface, o, d, n_mesh, repeat):
     return len(d) / sec, int((res["geomID"] >= 0).sum()), build
 
 
-def _pov_vector(p) -> str:
-    """Our right-handed z-up (x, y, z) as POV-Ray's left-handed y-up <x, z, y>."""
-    return f"<{float(p[0])!r}, {float(p[2])!r}, {float(p[1])!r}>"
-
-
-def povray_rays_per_second(scene, prep, w, h):
-    """(rays/s on one thread, seconds) of POV-Ray's parametric object, or None."""
-    import math
-    import shutil
-    import subprocess
-    import tempfile
-
-    if shutil.which("povray") is None:
+def povray_rays_per_second(prep, w, h):
+    """(rays/s on one thread, trace seconds, whole run seconds) of POV-Ray's parametric object
+    at accuracy 0.001 (:mod:`paratrace.app.povray`: the same formulas and pixel rays), or
+    None where povray is not installed or fails (one line on stderr)."""
+    if not povray.available():
         return None
-    placed = scene.surfaces[0]
-    s, tree = placed.surface, prep.trees[0]
-    cam = prep.camera
-    hfov = math.degrees(2 * math.atan(math.tan(math.radians(cam.fov) / 2) * w / h))
-    lo, hi = tree.approx[:, :3].min(axis=0), tree.approx[:, :3].max(axis=0)
-    pad = 0.05 * (hi - lo) + 1e-3
-    lo, hi = lo - pad, hi + pad
-    decls = "".join(f"#declare {k} = {float(v)!r};\n" for k, v in
-                    zip(s.params, tree.params.tolist(), strict=False))
-    src = f"""#version 3.7;
-global_settings {{ assumed_gamma 1.0 }}
-{decls}camera {{ perspective location {_pov_vector(cam.position)} look_at {_pov_vector(cam.look_at)}
-  sky <0, 1, 0> right x*{w / h!r} up y angle {hfov!r} }}
-light_source {{ {_pov_vector(cam.position)} color rgb 1 }}
-background {{ color rgb <0.2, 0.3, 0.6> }}
-parametric {{
-  function {{ {s.x} }}
-  function {{ {s.z} }}
-  function {{ {s.y} }}
-  <{s.u[0]!r}, {s.v[0]!r}>, <{s.u[1]!r}, {s.v[1]!r}>
-  contained_by {{ box {{ {_pov_vector(lo)}, {_pov_vector(hi)} }} }}
-  max_gradient 5 accuracy 0.001 precompute 12 x, y, z
-  pigment {{ color rgb <0.9, 0.6, 0.3> }}
-}}
-"""
-    with tempfile.TemporaryDirectory() as tmp:
-        pov = Path(tmp) / "s.pov"
-        pov.write_text(src)
-        t0 = time.perf_counter()
-        subprocess.run(["povray", f"+I{pov}", f"+O{Path(tmp) / 's.png'}", f"+W{w}", f"+H{h}",
-                        "-D", "+Q3", "-V", "-GA", "+WT1"], check=True, capture_output=True)
-        sec = time.perf_counter() - t0
-    return w * h / sec, sec
+    try:
+        got = povray.run(povray.scene_text(prep, w, h, 0.001), w, h)
+    except povray.PovrayError as err:
+        print(f"POV-Ray left out: {err}", file=sys.stderr)
+        return None
+    return w * h / max(got.trace_seconds, 1e-3), got.trace_seconds, got.wall_seconds
 
 
 def _share(part, whole):
@@ -211,11 +177,12 @@ def main(argv=None) -> int:
                             f"(paratrace {int(hit.sum())}), BVH build {emb[2]:.3f} s")
             if args.pov and tol == args.tolerances[0]:
                 pw, ph = (int(x) for x in args.pov.split("x"))
-                pov = povray_rays_per_second(scene, prep, pw, ph)
+                pov = povray_rays_per_second(prep, pw, ph)
                 if pov:
                     rows.append(f"{'':9s} POV-Ray 3.7 parametric at {pw}x{ph}, 1 thread: "
-                                f"{pov[0]:.0f} rays/s ({pov[1]:.1f} s); paratrace 1 thread / "
-                                f"POV-Ray = {rates[0] / pov[0]:.0f}x")
+                                f"{pov[0]:.0f} rays/s ({pov[1]:.1f} s tracing, {pov[2]:.1f} s "
+                                f"in all); paratrace 1 thread / POV-Ray = "
+                                f"{rates[0] / pov[0]:.0f}x")
     print(head)
     print("\n".join(rows))
     print()

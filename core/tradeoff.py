@@ -40,7 +40,7 @@ _TRACE_KNOBS = set(TraceOptions.names())
 class Row:
     """One measured setting."""
 
-    method: str              # "paratrace" or "embree"
+    method: str              # "paratrace", "embree" or "povray"
     knob: str                # the knob varied ("default" for the defaults)
     value: object
     compile_seconds: float

@@ -170,13 +170,14 @@ def test_tradeoff_on_the_cluster_judges_as_locally(cluster, tmp_path, monkeypatc
     for tag, extra in (("here", []), ("there", ["--cluster", address])):
         csv = tmp_path / f"{tag}.csv"
         assert main(["tradeoff", "sphere", "--size", "16x12", "--time-size", "16x12",
-                     "--meshes", "--csv", str(csv), *extra]) == 0
+                     "--meshes", "--povray", "0.01", "--csv", str(csv), *extra]) == 0
         tables.append([line.split(",") for line in csv.read_text().splitlines()])
     head = tables[0][0]
     keep = [k for k, h in enumerate(head) if "seconds" not in h and h != "pareto"]
     for a, b in zip(*tables, strict=True):
         assert [a[k] for k in keep] == [b[k] for k in keep]
-    assert len(tables[0]) == 1 + 3                # the defaults and two settings
+    # the defaults and two settings, and POV-Ray's point (run on the client) where installed
+    assert len(tables[0]) == 1 + 3 + (shutil.which("povray") is not None)
 
 
 def _render_prepared(prep):
