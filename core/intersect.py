@@ -837,11 +837,62 @@ _TRACE_SIG = types.void(
     types.int64[:, ::1])
 
 
+@numba.njit(**_HOT)
+def _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
+                tangents, centre, origins, directions, tmin, tmax, any_hit, max_iter, tol,
+                retry_depth, pad, tiles, order, r0, r1, hits, counts, stack, tstack, sub, rec,
+                m, b, trial, best, cnt, leaves, entry, shifted, d_lo, d_hi):
+    """Rays ``order[r0:r1]``: one walk of the tree for them all where they form a tile
+    (:func:`_tile`, :func:`_tile_leaves`), else each ray's own traversal; results to
+    ``hits`` and ``counts``. The other arrays are scratch space."""
+    first = order[r0]
+    listed = -1
+    walked = 0
+    if tiles:
+        ok, lo_t, hi_t = _tile(origins, directions, tmin, tmax, order, r0, r1, d_lo, d_hi)
+        if ok:
+            listed, walked = _tile_leaves(dirs, slabs, children, origins[first, 0],
+                                          origins[first, 1], origins[first, 2], d_lo, d_hi,
+                                          lo_t, hi_t, pad, TILE_BUDGET * (r1 - r0), stack,
+                                          leaves, entry)
+            _tile_slabs(dirs, slabs, leaves, listed, origins[first, 0], origins[first, 1],
+                        origins[first, 2], pad, shifted)
+    for q in range(r0, r1):
+        r = order[q]
+        for f in range(COUNT_FIELDS):
+            cnt[f] = 0
+        if listed >= 0:
+            # the tile's shared walk: its root test for every ray, the rest shared
+            share = walked - 1
+            cnt[NODES] = 1 + share // (r1 - r0) + (1 if q - r0 < share % (r1 - r0) else 0)
+            trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents,
+                         centre, leaves, entry, shifted, listed, origins[r, 0], origins[r, 1],
+                         origins[r, 2], directions[r, 0], directions[r, 1], directions[r, 2],
+                         tmin[r], tmax[r], any_hit, max_iter, tol, retry_depth, pad, sub, rec,
+                         m, b, trial, best, cnt)
+        else:
+            trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
+                      tangents, centre, origins[r, 0], origins[r, 1], origins[r, 2],
+                      directions[r, 0], directions[r, 1], directions[r, 2], tmin[r], tmax[r],
+                      any_hit, max_iter, tol, retry_depth, pad, stack, tstack, sub, rec, m, b,
+                      trial, best, cnt)
+        hits[r, 0] = best[T]
+        for f in range(1, HIT_FIELDS):
+            hits[r, f] = best[f] if best[T] < math.inf else math.nan
+        for f in range(COUNT_FIELDS):
+            counts[r, f] = cnt[f]
+
+
+#: Tiles per parallel work item (its scratch arrays are allocated once).
+GROUP = 8
+
+
 @njit_first_class(_TRACE_SIG, parallel=True, **_JIT)
 def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
            centre, origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
            tiles, order, starts, hits, counts):
-    for c in prange(starts.shape[0] - 1):
+    n_tiles = starts.shape[0] - 1
+    for g in prange((n_tiles + GROUP - 1) // GROUP):
         stack = np.empty(STACK, np.int64)
         tstack = np.empty((STACK, 2))
         sub = np.empty((RETRY_STACK, 6))
@@ -856,43 +907,12 @@ def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx
         shifted = np.empty((TILE_LEAVES, 15))
         d_lo = np.empty(3)
         d_hi = np.empty(3)
-        r0 = starts[c]
-        r1 = starts[c + 1]
-        first = order[r0]
-        listed = -1
-        walked = 0
-        if tiles:
-            ok, lo_t, hi_t = _tile(origins, directions, tmin, tmax, order, r0, r1, d_lo,
-                                   d_hi)
-            if ok:
-                listed, walked = _tile_leaves(dirs, slabs, children, origins[first, 0],
-                                              origins[first, 1], origins[first, 2], d_lo, d_hi,
-                                              lo_t, hi_t, pad, TILE_BUDGET * (r1 - r0),
-                                              stack, leaves, entry)
-                _tile_slabs(dirs, slabs, leaves, listed, origins[first, 0],
-                            origins[first, 1], origins[first, 2], pad, shifted)
-        for q in range(r0, r1):
-            r = order[q]
-            cnt[:] = 0
-            if listed >= 0:
-                # the tile's shared walk: its root test for every ray, the rest shared
-                share = walked - 1
-                cnt[NODES] = 1 + share // (r1 - r0) + (1 if q - r0 < share % (r1 - r0) else 0)
-                trace_listed(point, interval, p, domain, dirs, leaf_index, approx,
-                             tangents, centre, leaves, entry, shifted, listed, origins[r, 0],
-                             origins[r, 1], origins[r, 2], directions[r, 0], directions[r, 1],
-                             directions[r, 2], tmin[r], tmax[r], any_hit, max_iter, tol,
-                             retry_depth, pad, sub, rec, m, b, trial, best, cnt)
-            else:
-                trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index,
-                          approx, tangents, centre, origins[r, 0], origins[r, 1],
-                          origins[r, 2], directions[r, 0], directions[r, 1], directions[r, 2],
-                          tmin[r], tmax[r], any_hit, max_iter, tol, retry_depth, pad, stack,
-                          tstack, sub, rec, m, b, trial, best, cnt)
-            hits[r, :] = best
-            if not best[T] < math.inf:
-                hits[r, 1:] = math.nan
-            counts[r, :] = cnt
+        for c in range(g * GROUP, min(n_tiles, (g + 1) * GROUP)):
+            _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
+                        tangents, centre, origins, directions, tmin, tmax, any_hit, max_iter,
+                        tol, retry_depth, pad, tiles, order, starts[c], starts[c + 1], hits,
+                        counts, stack, tstack, sub, rec, m, b, trial, best, cnt, leaves, entry,
+                        shifted, d_lo, d_hi)
 
 
 def tiles_of(origins, directions, tiles: bool = True):
