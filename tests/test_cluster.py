@@ -239,3 +239,52 @@ def test_the_cluster_sums_the_same_counters_as_a_band_by_band_render():
     for channel, values in whole.channels().items():
         assert np.array_equal(values, parts.channels()[channel], equal_nan=True), channel
     assert _untimed(whole.stats) == _untimed(parts.stats)
+
+
+def _pretend_another_version(on: bool) -> None:
+    """Run on a worker: its paratrace answers the probe as another version (or again as
+    itself)."""
+    import paratrace.app.cluster as cluster_module
+    if on:
+        cluster_module._real_probe = cluster_module.probe
+        cluster_module.probe = lambda: ("0.0.0", "f" * 40)
+    elif hasattr(cluster_module, "_real_probe"):
+        cluster_module.probe = cluster_module._real_probe
+
+
+@pytest.mark.parametrize("failure", ["version", "import"])
+def test_workers_that_cannot_run_this_paratrace_are_one_line_and_exit_2(cluster, tmp_path,
+                                                                        capsys, failure):
+    """Workers with another paratrace (version or core fingerprint), or whose probe fails
+    (a worker without paratrace cannot unpickle it): one line naming the fix, exit 2, no
+    file written."""
+    address, client = cluster
+    if failure == "version":
+        client.run(_pretend_another_version, True)
+    else:
+        client.run(_break_the_probe, True)
+    try:
+        out = tmp_path / "x.png"
+        rc = main(["render", "sphere", "--size", "8x6", "-o", str(out), "--cluster",
+                   address])
+    finally:
+        client.run(_pretend_another_version, False)
+        client.run(_break_the_probe, False)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and list(tmp_path.iterdir()) == [], err
+    assert len(err.splitlines()) == 1, err
+    assert ("install the same" in err) and address in err, err
+
+
+def _break_the_probe(on: bool) -> None:
+    """Run on a worker: its probe raises ImportError, as a worker without paratrace's
+    dependencies would (or works again)."""
+    import paratrace.app.cluster as cluster_module
+    if on:
+        cluster_module._real_probe_i = cluster_module.probe
+
+        def probe():
+            raise ImportError("No module named 'numba'")
+        cluster_module.probe = probe
+    elif hasattr(cluster_module, "_real_probe_i"):
+        cluster_module.probe = cluster_module._real_probe_i
