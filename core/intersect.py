@@ -83,6 +83,25 @@ _ZERO12 = np.zeros(12)
 
 
 @numba.njit(inline="always", **_HOT)
+def _clip(lo, hi, md, t0, t1):
+    """The ray's range (t0, t1) cut by one slab: m·(o + t d) − m·o = t·md within [lo, hi]
+    (the padded slab's ends less m·o); t0 > t1 when it misses."""
+    if md == 0.0:
+        if lo > 0.0 or hi < 0.0:
+            return math.inf, -math.inf
+        return t0, t1
+    a = lo / md
+    b = hi / md
+    if a > b:
+        a, b = b, a
+    if a > t0:
+        t0 = a
+    if b < t1:
+        t1 = b
+    return t0, t1
+
+
+@numba.njit(inline="always", **_HOT)
 def _enter(dirs, slabs, i, o0, o1, o2, d0, d1, d2, pad):
     """``(t0, t1)``: the ray's parameter range inside node i's slabs (t0 > t1: missed)."""
     t0 = -math.inf
@@ -98,18 +117,7 @@ def _enter(dirs, slabs, i, o0, o1, o2, d0, d1, d2, pad):
         e = pad * (abs(mo) + abs(lo) + abs(hi)) + 1e-300
         lo -= e
         hi += e
-        if md == 0.0:
-            if mo < lo or mo > hi:
-                return math.inf, -math.inf
-            continue
-        a = (lo - mo) / md
-        b = (hi - mo) / md
-        if a > b:
-            a, b = b, a
-        if a > t0:
-            t0 = a
-        if b < t1:
-            t1 = b
+        t0, t1 = _clip(lo - mo, hi - mo, md, t0, t1)
         if t0 > t1:
             return t0, t1
     return t0, t1
@@ -696,20 +704,7 @@ def _enter_shifted(shifted, j, d0, d1, d2):
     t1 = math.inf
     for k in range(3):
         md = shifted[j, 5 * k] * d0 + shifted[j, 5 * k + 1] * d1 + shifted[j, 5 * k + 2] * d2
-        lo = shifted[j, 5 * k + 3]
-        hi = shifted[j, 5 * k + 4]
-        if md == 0.0:
-            if lo > 0.0 or hi < 0.0:
-                return math.inf, -math.inf
-            continue
-        a = lo / md
-        b = hi / md
-        if a > b:
-            a, b = b, a
-        if a > t0:
-            t0 = a
-        if b < t1:
-            t1 = b
+        t0, t1 = _clip(shifted[j, 5 * k + 3], shifted[j, 5 * k + 4], md, t0, t1)
         if t0 > t1:
             return t0, t1
     return t0, t1
