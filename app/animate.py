@@ -157,16 +157,22 @@ def cmd_animate(args) -> int:
                       rays=width * height * samples, trees=len(scene.surfaces),
                       image_what=f"{width}x{height} pixels x {samples} samples")
     frames = plan(scene, morphs, args.orbit, args.frames)
-    with together() as outputs:
-        writer = _writer(outputs, args, scene, out, suffix)
-        address = cli.cluster_address(args)
-        with cli._progress_bar(args, "animate", "frames") as progress:
-            if address:
-                _on_cluster(args, address, scene, frames, tree_opts, trace_opts, writer,
-                            progress)
-            else:
-                _here(args, scene, frames, tree_opts, trace_opts, writer, progress)
-        writer.close()
+    created = not suffix and not out.exists()      # a frame folder this run makes
+    try:
+        with together() as outputs:
+            writer = _writer(outputs, args, scene, out, suffix)
+            address = cli.cluster_address(args)
+            with cli._progress_bar(args, "animate", "frames") as progress:
+                if address:
+                    _on_cluster(args, address, scene, frames, tree_opts, trace_opts, writer,
+                                progress)
+                else:
+                    _here(args, scene, frames, tree_opts, trace_opts, writer, progress)
+            writer.close()
+    except BaseException:
+        if created and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()                            # nothing left behind, not even the folder
+        raise
     if not args.quiet:
         print(f"{scene.name}: {len(frames)} frames {width}x{height}x{samples}; wrote "
               f"{args.output}")

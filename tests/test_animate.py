@@ -84,3 +84,22 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch, args, w
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and words in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failed_run_leaves_no_frame_folder(tmp_path, monkeypatch, capsys):
+    """A frame folder that this run created is gone again when the run fails (here: every
+    frame's picture cannot be written); a folder that was there stays, without frames."""
+    from paratrace.app import images
+
+    def broken(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(images, "write_image", broken)
+    made, kept = tmp_path / "new", tmp_path / "old"
+    kept.mkdir()
+    for out in (made, kept):
+        assert main(["animate", "sphere", "-o", str(out), "--orbit", "30", "--frames", "2",
+                     "--size", "8x6", "--quiet"]) == 2
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["old"]
+    assert list(kept.iterdir()) == []
