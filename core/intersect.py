@@ -349,7 +349,7 @@ def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, tangents, fr
 
 @numba.njit(**_HOT)
 def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi, v_lo, v_hi,
-           centre, tangents, frame, root, depth_max, max_iter, tol, pad, any_hit, sub, rec, m, b,
+           centre, tangents, frame, root, depth_max, max_iter, tol, pad, any_hit, sub, rec,
            trial, best, counts):
     """Split a leaf [u_lo,u_hi]×[v_lo,v_hi] for one ray and restart Newton in every sub-part
     the ray may meet before ``best_t``, nearest first; a sub-part whose hit is not provably
@@ -446,7 +446,7 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
 @numba.njit(**_HOT)
 def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre, i, t_in,
           t_out, o0, o1, o2, d0, d1, d2, tmin, best_t, any_hit, max_iter, tol, retry_depth, pad,
-          sub, rec, m, b, trial, best, counts):
+          sub, rec, trial, best, counts):
     """Leaf ``i`` for one ray whose nearest hit so far is at ``best_t``: Newton from the
     leaf's parallelogram, then the proof that no nearer root is left in the leaf, or a
     retry that searches it. ``(t_in, t_out)`` is the ray's range in the leaf's slabs
@@ -510,13 +510,13 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
     # 4. split the leaf for this ray
     return _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi, v_lo,
                   v_hi, centre[k], tangents[k], dirs[i], domain[0], retry_depth, max_iter, tol,
-                  pad, any_hit, sub, rec, m, b, trial, best, counts)
+                  pad, any_hit, sub, rec, trial, best, counts)
 
 
 @numba.njit(**_HOT)
 def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
               centre, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
-              stack, tstack, sub, rec, m, b, trial, best, counts):
+              stack, tstack, sub, rec, trial, best, counts):
     """The nearest hit of one ray (``best``, t = inf for a miss); counters added to
     ``counts``. With ``any_hit``, the first hit found in [tmin, tmax) (shadow rays)."""
     best[T] = math.inf
@@ -559,7 +559,7 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
             continue
         new_t = _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre, i,
                       tstack[top, 0], tstack[top, 1], o0, o1, o2, d0, d1, d2, tmin, best_t,
-                      any_hit, max_iter, tol, retry_depth, pad, sub, rec, m, b, trial, best,
+                      any_hit, max_iter, tol, retry_depth, pad, sub, rec, trial, best,
                       counts)
         if new_t < best_t:
             best_t = new_t
@@ -713,7 +713,7 @@ def _enter_shifted(shifted, j, d0, d1, d2):
 @numba.njit(**_HOT)
 def trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
                  leaves, entry, shifted, n, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit,
-                 max_iter, tol, retry_depth, pad, sub, rec, m, b, trial, best, counts):
+                 max_iter, tol, retry_depth, pad, sub, rec, trial, best, counts):
     """:func:`trace_one` for a ray of a tile: instead of the tree, the tile's leaves
     ``leaves[:n]`` (:func:`_tile_leaves`, ordered by a lower bound ``entry`` of the t at
     which any ray of the tile enters them), each tested with the ray's own slab test
@@ -731,7 +731,7 @@ def trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents,
             continue
         new_t = _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
                       leaves[j], t0, t1, o0, o1, o2, d0, d1, d2, tmin, best_t, any_hit,
-                      max_iter, tol, retry_depth, pad, sub, rec, m, b, trial, best, counts)
+                      max_iter, tol, retry_depth, pad, sub, rec, trial, best, counts)
         if new_t < best_t:
             best_t = new_t
             found = True
@@ -836,7 +836,7 @@ _TRACE_SIG = types.void(
 def _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
                 tangents, centre, origins, directions, tmin, tmax, any_hit, max_iter, tol,
                 retry_depth, pad, tiles, order, r0, r1, hits, counts, stack, tstack, sub, rec,
-                m, b, trial, best, cnt, leaves, entry, shifted, d_lo, d_hi):
+                trial, best, cnt, leaves, entry, shifted, d_lo, d_hi):
     """Rays ``order[r0:r1]``: one walk of the tree for them all where they form a tile
     (:func:`_tile`, :func:`_tile_leaves`), else each ray's own traversal; results to
     ``hits`` and ``counts``. The other arrays are scratch space."""
@@ -864,12 +864,12 @@ def _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, a
                          centre, leaves, entry, shifted, listed, origins[r, 0], origins[r, 1],
                          origins[r, 2], directions[r, 0], directions[r, 1], directions[r, 2],
                          tmin[r], tmax[r], any_hit, max_iter, tol, retry_depth, pad, sub, rec,
-                         m, b, trial, best, cnt)
+                         trial, best, cnt)
         else:
             trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
                       tangents, centre, origins[r, 0], origins[r, 1], origins[r, 2],
                       directions[r, 0], directions[r, 1], directions[r, 2], tmin[r], tmax[r],
-                      any_hit, max_iter, tol, retry_depth, pad, stack, tstack, sub, rec, m, b,
+                      any_hit, max_iter, tol, retry_depth, pad, stack, tstack, sub, rec,
                       trial, best, cnt)
         hits[r, 0] = best[T]
         for f in range(1, HIT_FIELDS):
@@ -892,8 +892,6 @@ def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx
         tstack = np.empty((STACK, 2))
         sub = np.empty((RETRY_STACK, 6))
         rec = np.empty(enc.RECORD)
-        m = np.empty((1, 3, 3))       # one sub-part's slabs, in the tree's layout
-        b = np.empty((1, 3, 2))
         trial = np.empty(HIT_FIELDS)
         best = np.empty(HIT_FIELDS)
         cnt = np.zeros(COUNT_FIELDS, np.int64)
@@ -906,7 +904,7 @@ def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx
             _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
                         tangents, centre, origins, directions, tmin, tmax, any_hit, max_iter,
                         tol, retry_depth, pad, tiles, order, starts[c], starts[c + 1], hits,
-                        counts, stack, tstack, sub, rec, m, b, trial, best, cnt, leaves, entry,
+                        counts, stack, tstack, sub, rec, trial, best, cnt, leaves, entry,
                         shifted, d_lo, d_hi)
 
 
