@@ -72,9 +72,11 @@ class TreeOptions(_Options):
         Limit: most nodes (parts, inner ones included) of the tree.
     singular_width : float
         Limit: a part whose enclosure stays unbounded (a formula undefined or infinite in it,
-        as 1/u at u = 0) is not halved once both its parameter widths are below this share
-        of the root's. Without it, the parts along a singular line would multiply until
-        ``max_parts``.
+        as 1/u at u = 0) is not halved once its parameter width across the singular line
+        (both widths where both tangents are unbounded) is below this share of the root's;
+        nor is a part that narrow whose corner boxes still exceed its parallelogram
+        (``core.tree.SINGULAR_RATIO``: finite but huge tangents beside such a line). Without
+        it, the parts along a singular line would multiply until ``max_parts``.
     enclosure : str
         ``"parallelepiped"`` (Sect. 2) or ``"box"`` (axis-aligned interval box).
     reduce : bool

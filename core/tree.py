@@ -41,6 +41,9 @@ LIMIT_DEPTH = 16
 LIMIT_WIDTH = 32
 LIMIT_PARTS = 64
 LIMIT_SINGULAR = 128
+#: A part narrower than ``singular_width`` (across its halving) whose corner boxes still
+#: exceed its parallelogram (ratio above this) is singular: it is not halved further.
+SINGULAR_RATIO = 1.0
 LIMITS = {"max_depth": LIMIT_DEPTH, "min_width": LIMIT_WIDTH, "max_parts": LIMIT_PARTS,
           "singular_width": LIMIT_SINGULAR}
 
@@ -130,14 +133,33 @@ def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_w
             # the direction: the larger growth of the corner boxes, else the wider side
             wu = (u_hi - u_lo) / root_wu if root_wu > 0 else 0.0
             wv = (v_hi - v_lo) / root_wv if root_wv > 0 else 0.0
-            if ratio == math.inf and max(wu, wv) <= singular_width:
-                flags[i] |= LIMIT_SINGULAR      # a singularity: stays unbounded
-                continue
-            if math.isfinite(gu) and math.isfinite(gv) and (gu > 0.0 or gv > 0.0) \
-                    and (ratio < math.inf):
-                split_u = gu >= gv
+            if ratio == math.inf:
+                # unbounded: a singularity (or an undefined region) in the part. Where only
+                # one tangent is unbounded the singular set runs along the other parameter
+                # (a line u = c or v = c, or the domain's edge): halve across it only, so
+                # that the part stays one long strip around the line
+                inf_u = not math.isfinite(gu)
+                inf_v = not math.isfinite(gv)
+                if inf_u != inf_v:
+                    split_u = inf_u
+                    across = wu if inf_u else wv
+                else:
+                    split_u = wu >= wv
+                    across = max(wu, wv)
+                if across <= singular_width:
+                    flags[i] |= LIMIT_SINGULAR      # a singularity: stays unbounded
+                    continue
             else:
-                split_u = wu >= wv
+                if math.isfinite(gu) and math.isfinite(gv) and (gu > 0.0 or gv > 0.0):
+                    split_u = gu >= gv
+                else:
+                    split_u = wu >= wv
+                # bounded, yet not flattening: beside a singular line that falls between two
+                # floats (|cos v|**0.3 at v = pi/2) the tangents are finite but huge, and
+                # halving towards the line gains nothing down to the float spacing
+                if ratio > SINGULAR_RATIO and (wu if split_u else wv) <= singular_width:
+                    flags[i] |= LIMIT_SINGULAR
+                    continue
             can_u = 0.5 * (u_hi - u_lo) >= min_wu and u_lo < 0.5 * u_lo + 0.5 * u_hi < u_hi
             can_v = 0.5 * (v_hi - v_lo) >= min_wv and v_lo < 0.5 * v_lo + 0.5 * v_hi < v_hi
             if split_u and not can_u:
@@ -338,6 +360,47 @@ def _reduce_node(recs, children, dirs, out, hull_box, i):
             lo, hi = iintersect(hull_box[i, j, 0], hull_box[i, j, 1], h_lo, h_hi)
             if lo <= hi:
                 hull_box[i, j, 0], hull_box[i, j, 1] = lo, hi
+    # the tighter of the two enclosures is the node's (and the traversal's)
+    if not empty and _box_is_tighter(dirs[i], out[i], hull_box[i]):
+        for j in range(3):
+            for k in range(3):
+                dirs[i, j, k] = 1.0 if j == k else 0.0
+            out[i, j, 0], out[i, j, 1] = hull_box[i, j, 0], hull_box[i, j, 1]
+
+
+@numba.njit(**_JIT)
+def _box_is_tighter(m, bounds, box):
+    """Whether the axis box ``box`` encloses tighter than the slabs ``m``, ``bounds``: fewer
+    unbounded widths, else a smaller volume (the slab widths' product over |det m|, with the
+    unbounded widths left out of both products).
+
+    Near a singular line (infinite derivatives, Sect. 3.3) a part's parallelepiped can be
+    unbounded in every direction while its interval box is bounded in two: the box then keeps
+    the rays that pass beside it out of the part.
+    """
+    if not (box[0, 0] <= box[0, 1] and box[1, 0] <= box[1, 1] and box[2, 0] <= box[2, 1]):
+        return False
+    det = abs(m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+              - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+              + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
+    n_slab = 0
+    n_box = 0
+    v_slab = 1.0 / det if det > 0.0 else math.inf
+    v_box = 1.0
+    for j in range(3):
+        w = bounds[j, 1] - bounds[j, 0]
+        if math.isfinite(w):
+            v_slab *= w
+        else:
+            n_slab += 1
+        w = box[j, 1] - box[j, 0]
+        if math.isfinite(w):
+            v_box *= w
+        else:
+            n_box += 1
+    if n_box != n_slab:
+        return n_box < n_slab
+    return v_box < v_slab
 
 
 def surface_scale(kernels, u, v, params, n: int = 33) -> float:
@@ -503,7 +566,9 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
     dirs = np.empty((n, 3, 3))
     unreduced = np.empty((n, 3, 2))
     flags |= _enclose_nodes(recs, oriented, dirs, unreduced)
+    volume_unreduced = enc.parallelepiped_volume(dirs, unreduced)
     if options.reduce:
+        # reduced bottom-up; a node whose axis box is tighter keeps the box (dirs = I)
         bounds = np.empty_like(unreduced)
         _reduce(recs, children, level, dirs, unreduced, bounds)
     else:
@@ -523,7 +588,7 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
     seconds = time.perf_counter() - start
     box = recs[:, enc.BOX:enc.BOX + 6].reshape(n, 3, 2)
     volumes = {"volume_parallelepiped": enc.parallelepiped_volume(dirs, bounds),
-               "volume_unreduced": enc.parallelepiped_volume(dirs, unreduced),
+               "volume_unreduced": volume_unreduced,
                "volume_box": enc.parallelepiped_volume(np.broadcast_to(np.eye(3), (n, 3, 3)),
                                                        box)}
     limits = {name: int(np.count_nonzero(flags & bit)) for name, bit in LIMITS.items()}
