@@ -26,14 +26,22 @@ image run in parallel over chunks.
 from __future__ import annotations
 
 import math
+import threading
 
 import numba
 import numpy as np
 from numba import prange, types
 
 from . import enclosure as enc
+from . import reference as ref
 from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .config import ReferenceOptions
 from .ray_bounds import leaf_entry, ray_entry, regular, regular_bounds
+
+# the certified search of one ray (for _settle), its output row and heap row widths
+_certified_ray = ref._trace_ray
+_REF_FIELDS = ref._OUT
+_REF_HEAP = ref._H
 
 #: Rays per parallel work item (its stacks are allocated once).
 CHUNK = 64
@@ -66,9 +74,17 @@ _UNIT = 2.0 ** -53
 #: Result fields per ray (columns of the ``hits`` array).
 T, U, V, NX, NY, NZ = 0, 1, 2, 3, 4, 5
 HIT_FIELDS = 6
+#: Scratch fields of a ray's ``best`` after its hit fields: the hull ``u_lo, u_hi, v_lo,
+#: v_hi`` of the parts it left unsettled (:func:`_unsettle`), for :func:`_settle`.
+LOOSE = HIT_FIELDS
+BEST_FIELDS = HIT_FIELDS + 4
 #: Counters per ray (columns of the ``counts`` array).
-ITERATIONS, NODES, RETRIES, FAILURES = 0, 1, 2, 3
-COUNT_FIELDS = 4
+#: ``UNSETTLED`` counts the parts the ray left unsettled: retried sub-parts given up at
+#: ``retry_depth``, :data:`SINGULAR_RETRY_DEPTH` or :data:`RETRY_BUDGET` (or, with
+#: ``retry_depth = 0``, leaves whose nearest root is not proven), where a nearer root than
+#: the ray's result is not ruled out.
+ITERATIONS, NODES, RETRIES, FAILURES, UNSETTLED = 0, 1, 2, 3, 4
+COUNT_FIELDS = 5
 
 _JIT = {"cache": True, "error_model": "numpy"}
 #: The per-ray functions allocate nothing: compiled without numba's reference counting
@@ -314,16 +330,28 @@ def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
 
 
 @numba.njit(inline="always", **_HOT)
+def _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi):
+    """Count the part [a_lo,a_hi]×[c_lo,c_hi] of a ray as unsettled (a root nearer than the
+    ray's result is not ruled out there) and add it to the ray's hull ``best[LOOSE:]``."""
+    counts[UNSETTLED] += 1
+    best[LOOSE] = min(best[LOOSE], a_lo)
+    best[LOOSE + 1] = max(best[LOOSE + 1], a_hi)
+    best[LOOSE + 2] = min(best[LOOSE + 2], c_lo)
+    best[LOOSE + 3] = max(best[LOOSE + 3], c_hi)
+
+
+@numba.njit(inline="always", **_HOT)
 def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, tangents, frame, u0,
-                   v0, o0, o1, o2, d0, d1, d2, tmin, tmax):
+                   v0, o0, o1, o2, d0, d1, d2, tmin, tmax, best, counts):
     """Push the quarters of [a_lo,a_hi]×[c_lo,c_hi] that the ray may meet before ``tmax``
     (:func:`core.ray_bounds.ray_entry` on the leaf's stored enclosure), the nearest last so
     that it is popped first; returns the new top. Rows of ``sub``: a_lo, a_hi, c_lo, c_hi,
     depth, lower bound of t. Nothing is pushed when the stack is full or the box cannot be
-    halved."""
+    halved: the box is then left unsettled (``counts[UNSETTLED]``)."""
     am = 0.5 * a_lo + 0.5 * a_hi
     cm = 0.5 * c_lo + 0.5 * c_hi
     if top + 4 > sub.shape[0] or not (a_lo < am < a_hi and c_lo < cm < c_hi):
+        _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi)
         return top
     start = top
     for q in range(4):
@@ -365,7 +393,7 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
     v0 = 0.5 * v_lo + 0.5 * v_hi
     spent = counts[RETRIES]
     top = _push_quarters(sub, 0, u_lo, u_hi, v_lo, v_hi, 1.0, centre, tangents, frame, u0,
-                         v0, o0, o1, o2, d0, d1, d2, tmin, best_t)
+                         v0, o0, o1, o2, d0, d1, d2, tmin, best_t, best, counts)
     while top > 0:
         top -= 1
         a_lo, a_hi, c_lo, c_hi, depth = (sub[top, 0], sub[top, 1], sub[top, 2], sub[top, 3],
@@ -430,16 +458,18 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
         # is unbounded no proof of uniqueness can succeed, so such sub-parts stop at
         # SINGULAR_RETRY_DEPTH, and every retry at RETRY_BUDGET sub-parts
         singular = int(rec[enc.FLAGS]) & (enc.FLAG_UNDEFINED | enc.FLAG_UNBOUNDED)
-        if depth < depth_max and counts[RETRIES] - spent < RETRY_BUDGET and \
-                (depth < SINGULAR_RETRY_DEPTH or not singular):
+        if not (depth < depth_max and counts[RETRIES] - spent < RETRY_BUDGET and
+                (depth < SINGULAR_RETRY_DEPTH or not singular)):
+            _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi)    # given up: a nearer root
+        else:
             if int(rec[enc.FLAGS]) & enc.FLAG_UNDEFINED:
                 top = _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0,
                                      rec[enc.BOX:enc.BOX + 6], _ZERO12, _AXES, a_c, c_c,
-                                     o0, o1, o2, d0, d1, d2, tmin, best_t)
+                                     o0, o1, o2, d0, d1, d2, tmin, best_t, best, counts)
             else:
                 top = _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0,
                                      rec[enc.S0:enc.S0 + 6], rec[enc.SU:enc.SV + 6], frame,
-                                     a_c, c_c, o0, o1, o2, d0, d1, d2, tmin, best_t)
+                                     a_c, c_c, o0, o1, o2, d0, d1, d2, tmin, best_t, best, counts)
     return best_t
 
 
@@ -490,6 +520,12 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
     else:
         counts[FAILURES] += 1
     if retry_depth == 0:
+        if not (inside and regular_bounds(tangents[k, 0], tangents[k, 1], tangents[k, 2],
+                                          tangents[k, 3], tangents[k, 4], tangents[k, 5],
+                                          tangents[k, 6], tangents[k, 7], tangents[k, 8],
+                                          tangents[k, 9], tangents[k, 10], tangents[k, 11],
+                                          d0, d1, d2)):
+            _unsettle(counts, best, u_lo, u_hi, v_lo, v_hi)
         return best_t
     # A nearer root in this leaf would be missed (a grazing ray can meet a leaf twice, or
     # Newton can fail beside a root): rule it out, cheapest proof first, else search the
@@ -829,17 +865,18 @@ _TRACE_SIG = types.void(
     types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1], types.float64[::1],
     types.float64[::1], types.boolean, types.int64, types.float64[::1], types.int64,
     types.float64, types.boolean, types.int64[::1], types.int64[::1], types.float64[:, ::1],
-    types.int64[:, ::1])
+    types.int64[:, ::1], types.float64[:, ::1], types.uint8[::1])
 
 
 @numba.njit(**_HOT)
 def _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
                 tangents, centre, origins, directions, tmin, tmax, any_hit, max_iter, tol,
-                retry_depth, pad, tiles, order, r0, r1, hits, counts, stack, tstack, sub, rec,
-                trial, best, cnt, leaves, entry, shifted, d_lo, d_hi):
+                retry_depth, pad, tiles, order, r0, r1, hits, counts, loose, stack, tstack, sub,
+                rec, trial, best, cnt, leaves, entry, shifted, d_lo, d_hi):
     """Rays ``order[r0:r1]``: one walk of the tree for them all where they form a tile
     (:func:`_tile`, :func:`_tile_leaves`), else each ray's own traversal; results to
-    ``hits`` and ``counts``. The other arrays are scratch space."""
+    ``hits``, ``counts`` and ``loose`` (the hull of each ray's unsettled parts, empty as
+    ``(inf, -inf, inf, -inf)``). The other arrays are scratch space."""
     first = order[r0]
     listed = -1
     walked = 0
@@ -856,6 +893,8 @@ def _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, a
         r = order[q]
         for f in range(COUNT_FIELDS):
             cnt[f] = 0
+        best[LOOSE], best[LOOSE + 1] = math.inf, -math.inf
+        best[LOOSE + 2], best[LOOSE + 3] = math.inf, -math.inf
         if listed >= 0:
             # the tile's shared walk: its root test for every ray, the rest shared
             share = walked - 1
@@ -876,16 +915,21 @@ def _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, a
             hits[r, f] = best[f] if best[T] < math.inf else math.nan
         for f in range(COUNT_FIELDS):
             counts[r, f] = cnt[f]
+        for f in range(4):
+            loose[r, f] = best[LOOSE + f]
 
 
 #: Tiles per parallel work item (its scratch arrays are allocated once).
 GROUP = 8
 
 
-@njit_first_class(_TRACE_SIG, parallel=True, **_JIT)
+@njit_first_class(_TRACE_SIG, parallel=True, nogil=True, **_JIT)
 def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
            centre, origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
-           tiles, order, starts, hits, counts):
+           tiles, order, starts, hits, counts, loose, abort):
+    """All tiles ``order[starts[c]:starts[c + 1]]``, in parallel groups of :data:`GROUP`.
+    Runs without the GIL; a nonzero ``abort[0]`` (set by :func:`_interruptible`) stops it
+    at the next tile, leaving the rays not yet traced undefined."""
     n_tiles = starts.shape[0] - 1
     for g in prange((n_tiles + GROUP - 1) // GROUP):
         stack = np.empty(STACK, np.int64)
@@ -893,7 +937,7 @@ def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx
         sub = np.empty((RETRY_STACK, 6))
         rec = np.empty(enc.RECORD)
         trial = np.empty(HIT_FIELDS)
-        best = np.empty(HIT_FIELDS)
+        best = np.empty(BEST_FIELDS)
         cnt = np.zeros(COUNT_FIELDS, np.int64)
         leaves = np.empty(TILE_LEAVES, np.int64)
         entry = np.empty(TILE_LEAVES)
@@ -901,10 +945,12 @@ def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx
         d_lo = np.empty(3)
         d_hi = np.empty(3)
         for c in range(g * GROUP, min(n_tiles, (g + 1) * GROUP)):
+            if abort[0] != 0:
+                break
             _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
                         tangents, centre, origins, directions, tmin, tmax, any_hit, max_iter,
                         tol, retry_depth, pad, tiles, order, starts[c], starts[c + 1], hits,
-                        counts, stack, tstack, sub, rec, trial, best, cnt, leaves, entry,
+                        counts, loose, stack, tstack, sub, rec, trial, best, cnt, leaves, entry,
                         shifted, d_lo, d_hi)
 
 
@@ -960,8 +1006,9 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
     -------
     hits : (n, 6) float64 — t (inf for a miss), u, v and the unnormalised normal s_u × s_v
         (NaN for a miss)
-    counts : (n, 4) int64 — Newton iterations, nodes visited, retried sub-parts, failed
-        Newton runs
+    counts : (n, 5) int64 — Newton iterations, nodes visited, retried sub-parts, failed
+        Newton runs, unsettled parts (:data:`UNSETTLED`: 0 where the hit, or the miss, is
+        proven nearest)
 
     Examples
     --------
@@ -991,12 +1038,131 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
     # tiles of nearby directions where the rays share an origin (each tile checks that
     # its own rays do; a sample decides whether to group them)
     order, starts = tiles_of(o, d, options.tiles)
-    _trace(kernels.point, kernels.interval, np.ascontiguousarray(p, dtype=np.float64),
-           tree.domain, tree.directions, tree.slabs, tree.children, tree.leaf_index,
-           tree.approx, tree.tangents, tree.centre, o, d, lo, hi, bool(any_hit),
-           int(options.max_iterations), tol, int(options.retry_depth), float(options.slab_pad),
-           bool(options.tiles), order, starts, hits, counts)
+    loose = np.empty((n, 4))
+    p = np.ascontiguousarray(p, dtype=np.float64)
+    _interruptible(_trace, n, kernels.point, kernels.interval, p, tree.domain,
+                   tree.directions, tree.slabs, tree.children, tree.leaf_index, tree.approx,
+                   tree.tangents, tree.centre, o, d, lo, hi, bool(any_hit),
+                   int(options.max_iterations), tol, int(options.retry_depth),
+                   float(options.slab_pad), bool(options.tiles), order, starts, hits, counts,
+                   loose)
+    if options.retry_depth > 0 and not any_hit:
+        _settle(kernels, p, o, d, lo, hi, hits, counts, loose)
     return hits, counts
+
+
+#: The certified search's budget for a ray's unsettled parts (:func:`_settle`), in boxes.
+SETTLE_BOXES = 500
+
+
+def _settle(kernels, p, o, d, lo, hi, hits, counts, loose):
+    """Settle the rays that the tracer left unsettled (``counts[:, UNSETTLED] > 0``) with
+    the certified search of :mod:`core.reference`, confined to the hull of their unsettled
+    parts (``loose``) and to t before the tracer's hit.
+
+    Everywhere outside the hull the tracer proved that no root lies nearer than its hit,
+    and every root the search finds is a root; so where the search decides, the ray's
+    result is proven: a nearer certified root replaces the hit (its normal from the point
+    kernel), and the ray counts as settled. Where it cannot decide (a tangency, a pole, its
+    budget of :data:`SETTLE_BOXES` boxes), the ray keeps the tracer's result and stays
+    counted as unsettled. The boxes the search examined are added to ``RETRIES``.
+    """
+    rows = np.flatnonzero(counts[:, UNSETTLED] > 0)
+    if not len(rows):
+        return
+    t_star = hits[rows, T]
+    finite = np.isfinite(t_star)
+    # the tracer's own root must lie inside the searched range, not on its end
+    top = np.where(finite, t_star + 1e-9 * np.abs(t_star), hi[rows])
+    opts = ReferenceOptions(max_boxes=SETTLE_BOXES)
+    out = np.empty((len(rows), _REF_FIELDS + 3))
+    heap = int(min(opts.heap_size, 2 * opts.max_boxes + 2))
+    _interruptible(_settle_rays, len(rows) * 64, kernels.point, kernels.interval, p,
+                   rows.astype(np.int64), o, d, np.ascontiguousarray(lo[rows]),
+                   np.ascontiguousarray(np.maximum(top, lo[rows])), loose,
+                   int(opts.max_boxes), float(opts.min_width), heap, float(opts.inflate),
+                   int(opts.krawczyk_steps), float(opts.contraction),
+                   int(min(len(rows), 8 * numba.get_num_threads())), out)
+    status = out[:, ref.OUT_STATUS]
+    counts[rows, RETRIES] += out[:, ref.OUT_BOXES].astype(np.int64)
+    nearer = (status == ref.HIT) & (out[:, ref.OUT_T] < t_star)
+    r = rows[nearer]
+    hits[r, T] = out[nearer, ref.OUT_T]
+    hits[r, U] = out[nearer, ref.OUT_U]
+    hits[r, V] = out[nearer, ref.OUT_V]
+    hits[r, NX:NZ + 1] = out[nearer, _REF_FIELDS:]
+    counts[rows[status != ref.UNDECIDED], UNSETTLED] = 0
+
+
+_SETTLE_SIG = types.void(
+    POINT_FN, INTERVAL_FN, types.float64[::1], types.int64[::1], types.float64[:, ::1],
+    types.float64[:, ::1], types.float64[::1], types.float64[::1], types.float64[:, ::1],
+    types.int64, types.float64, types.int64, types.float64, types.int64, types.float64,
+    types.int64, types.float64[:, ::1], types.uint8[::1])
+
+
+@njit_first_class(_SETTLE_SIG, parallel=True, nogil=True, **_JIT)
+def _settle_rays(point, interval, p, rows, origins, directions, tmin, tmax, loose, max_boxes,
+                 min_width, heap_size, inflate, steps, contraction, chunks, out, abort):
+    """The certified search (:func:`core.reference._trace_ray`) for rays ``rows``, each over
+    its own hull ``loose[row]`` and range ``[tmin[j], tmax[j]]``; row j of ``out`` gets the
+    search's fields, then the normal s_u × s_v at a root it proved."""
+    n = rows.shape[0]
+    for g in prange(chunks):
+        heap = np.empty((heap_size, _REF_HEAP))
+        dom = np.empty(4)
+        for j in range(g, n, chunks):
+            if abort[0] != 0:
+                break
+            r = rows[j]
+            for f in range(4):
+                dom[f] = loose[r, f]
+            _certified_ray(point, interval, p, dom, origins[r], directions[r], tmin[j],
+                           tmax[j], max_boxes, min_width, inflate, steps, contraction, heap,
+                           out[j])
+            if out[j, ref.OUT_STATUS] == ref.HIT:
+                q = point(out[j, ref.OUT_U], out[j, ref.OUT_V], p)
+                out[j, _REF_FIELDS] = q[4] * q[8] - q[7] * q[5]
+                out[j, _REF_FIELDS + 1] = q[7] * q[2] - q[1] * q[8]
+                out[j, _REF_FIELDS + 2] = q[1] * q[5] - q[4] * q[2]
+
+
+#: Fewer rays than this are traced in the calling thread (they take milliseconds).
+INTERRUPTIBLE_RAYS = 4096
+
+
+def _interruptible(kernel, n, *args):
+    """``kernel(*args, abort)`` for a nogil kernel that takes an abort flag last.
+
+    A long trace (a band of a hard surface can take minutes) runs in a worker thread while
+    the calling main thread waits, so that it keeps taking signals: an exception raised there
+    (Ctrl-C's KeyboardInterrupt, the command line's SIGTERM handler) sets the flag, the
+    kernel stops at its next tile, and the exception goes on once it has — within a tile's
+    time, not the band's. Short traces, and calls from other threads, run directly.
+    """
+    abort = np.zeros(1, np.uint8)
+    if n < INTERRUPTIBLE_RAYS or threading.current_thread() is not threading.main_thread():
+        kernel(*args, abort)
+        return
+    failed = []
+
+    def work():
+        try:
+            kernel(*args, abort)
+        except BaseException as err:   # re-raised in the calling thread
+            failed.append(err)
+
+    worker = threading.Thread(target=work, name="paratrace-trace", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.1)
+    except BaseException:
+        abort[0] = 1
+        worker.join()
+        raise
+    if failed:
+        raise failed[0]
 
 
 def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, options=None):

@@ -23,7 +23,7 @@ import numpy as np
 
 from .camera import diagonal, framing_camera, primary_rays, tree_box
 from .config import TraceOptions, TreeOptions
-from .intersect import COUNT_FIELDS, FAILURES, ITERATIONS, NODES, RETRIES, trace
+from .intersect import COUNT_FIELDS, FAILURES, ITERATIONS, NODES, RETRIES, UNSETTLED, trace
 from .scene import Light, Scene
 from .tree import Tree
 from .tree_cache import cached_tree
@@ -461,6 +461,7 @@ def _stats(summary: dict, tally: Tally, width, height, samples, seconds) -> dict
         "nodes_visited_per_ray": float(tally.totals[NODES] / rays) if rays else 0.0,
         "newton_failures": int(tally.totals[FAILURES]),
         "retries": int(tally.totals[RETRIES]),
+        "unsettled": int(tally.totals[UNSETTLED]),
     }
     out.update({k: summary.get(k) for k in ("leaves", "parts", "tree_depth",
                                             "compile_seconds", "build_seconds")})
