@@ -756,6 +756,11 @@ def cmd_render(args) -> int:
             image = _render_image(args, _prepare(args, scene, tree_opts, trace_opts))
         _write_render_outputs(args, image, output)
     st = image.stats
+    if st.get("unsettled_rays"):
+        print(f"paratrace: warning: {st['unsettled_rays']} ray(s) unsettled: a nearer hit than "
+              "the one drawn is not ruled out for them (beside a singular line or a "
+              "tangency, neither the retries nor the certified search decided)",
+              file=sys.stderr)
     if not args.quiet:
         print(f"{scene.name}: {width}x{height}x{samples}, {st['rays']} rays "
               f"({st['primary_rays']} primary, {st['shadow_rays']} shadow, "

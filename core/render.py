@@ -144,6 +144,7 @@ class Tally:
         self.totals = np.zeros(COUNT_FIELDS, np.int64)
         self.hits = 0
         self.hit_iterations = 0
+        self.unsettled_rays = 0
         self.trace_seconds = 0.0
 
     def merge(self, other: Tally) -> Tally:
@@ -153,6 +154,7 @@ class Tally:
         self.totals += other.totals
         self.hits += other.hits
         self.hit_iterations += other.hit_iterations
+        self.unsettled_rays += other.unsettled_rays
         self.trace_seconds += other.trace_seconds
         return self
 
@@ -192,6 +194,7 @@ def _nearest(prep: Prepared, o, d, tmin, tmax, pixel, per_pixel, counter, kind):
     t, uv, nrm, idx, counts = nearest(prep, o, d, tmin, tmax)
     np.add.at(per_pixel, pixel, counts)
     counter.totals += counts.sum(axis=0)
+    counter.unsettled_rays += int(np.count_nonzero(counts[:, UNSETTLED]))
     counter.trace_seconds += time.perf_counter() - start
     return t, uv, nrm, idx, counts[:, ITERATIONS]
 
@@ -461,7 +464,7 @@ def _stats(summary: dict, tally: Tally, width, height, samples, seconds) -> dict
         "nodes_visited_per_ray": float(tally.totals[NODES] / rays) if rays else 0.0,
         "newton_failures": int(tally.totals[FAILURES]),
         "retries": int(tally.totals[RETRIES]),
-        "unsettled": int(tally.totals[UNSETTLED]),
+        "unsettled_rays": tally.unsettled_rays,
     }
     out.update({k: summary.get(k) for k in ("leaves", "parts", "tree_depth",
                                             "compile_seconds", "build_seconds")})
