@@ -263,42 +263,28 @@ def checkbox_row(n: int, y: float = 0.38, left: float = 0.012, right: float = 0.
 
 
 def surface_choices(app) -> list[str]:
-    """What the surface slider offers: the sample surfaces (and the scene shown, if it is
-    none of them)."""
-    from ..core.scene import sample_names
-
-    names = sample_names()
-    return names if app.scene_name in names else [app.scene_name] + names
-
-
-def _param_items(app):
-    for k, placed in enumerate(app.scene.surfaces):
-        for name, p in placed.surface.params.items():
-            yield k, name, p
+    """What the surface slider offers (:meth:`app.model.Model.surface_choices`)."""
+    return app.surface_choices()
 
 
 def slots(app) -> list:
     """The strip's slider places (room for at least PARAM_SLOTS parameters)."""
-    n = FIXED_SLIDERS + max(PARAM_SLOTS, sum(1 for _ in _param_items(app)))
+    n = FIXED_SLIDERS + max(PARAM_SLOTS, sum(1 for _ in app.param_items()))
     return slider_row(n)
 
 
 def param_sliders(app) -> None:
     """One slider per parameter of the scene's surfaces (``param:NAME``, or
     ``param:K:NAME`` in a scene of several surfaces); replaces the previous ones."""
-    import math
+    from .model import param_range
 
     c = app.controls
     for name in [n for n in c.widgets if n.startswith("param:")]:
         c.remove(name)
     multi = len(app.scene.surfaces) > 1
-    for (k, name, p), box in zip(_param_items(app), app.slider_slots[FIXED_SLIDERS:],
-                                 strict=False):
-        value = app.scene.surfaces[k].params.get(name, p.value)
-        lo, hi = p.min, p.max
-        if not (math.isfinite(lo) and math.isfinite(hi)):
-            span = abs(value) or 1.0
-            lo, hi = value - span, value + span
+    for (k, name, p, value), box in zip(app.param_items(), app.slider_slots[FIXED_SLIDERS:],
+                                        strict=False):
+        lo, hi = param_range(p, value)
         title = f"{app.scene.surfaces[k].surface.name}: {name}" if multi else name
         c.real(f"param:{k}:{name}" if multi else f"param:{name}",
                lambda x, k=k, name=name: app.set_param(name, x, surface=k),

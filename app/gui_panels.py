@@ -1,9 +1,12 @@
 """The GUI's panels: view (a) with the surface, the enclosures and the inspector; the image
 panels (b) and (c); the control strip's status and error lines; picking.
 
-:class:`Panels` owns the actors and swaps their datasets; :class:`app.gui.App` owns the state
-and calls it. Actors are replaced by name (``add_mesh(..., name=...)``), all with
-``render=False``: the app draws once per change.
+:class:`SceneView` draws view (a) of a model (:class:`app.model.Model`) in one renderer of a
+plotter — the desktop window's and the web page's alike; :class:`Panels` adds the desktop
+window's image panels, control strip and picking. They own the actors and swap their
+datasets; the model owns the state and the inspector's geometry, and calls them. Actors are
+replaced by name (``add_mesh(..., name=...)``), all with ``render=False``: the app draws once
+per change.
 """
 
 from __future__ import annotations
@@ -14,16 +17,14 @@ import numpy as np
 import pyvista as pv
 from vtkmodules.vtkRenderingCore import vtkCellPicker
 
-from .gui_inspector import part_construction, ray_geometry
 from .gui_views import (
     fit_image_camera,
     image_quad,
     image_texture,
     parallelograms,
-    scale_top,
     surface_preview,
 )
-from .images import HEATMAP_CMAP, heatmap_rgb, srgb_encode
+from .images import HEATMAP_CMAP, srgb_encode
 
 #: Backgrounds: view (a) a soft gradient, the image panels and the strip plain.
 VIEW_TOP, VIEW_BOTTOM = (0.97, 0.97, 0.99), (0.80, 0.83, 0.88)
@@ -53,19 +54,17 @@ _INSPECT = ("patch", "lines", "line_boxes", "corners", "pp", "tested", "entered"
             "iterated", "ray", "iterates", "hit")
 
 
-class Panels:
-    """Actors and datasets of the four subplots."""
+class SceneView:
+    """Actors and datasets of view (a): the surfaces, the enclosures of the level, the
+    parallelograms and the inspector's construction or ray, in subplot (0, 0) of
+    ``plotter`` (default: the model's ``plotter``)."""
 
-    def __init__(self, app):
+    def __init__(self, app, plotter=None):
         self.app = app
-        self.pl = app.plotter
-        self.image_shown = None      # (width, height) of the image in the panels
-        self.image_camera = None     # the camera that image was traced with
+        self.pl = app.plotter if plotter is None else plotter
         self._picker = vtkCellPicker()
         self._picker.SetTolerance(0.0005)
         self._picker.PickFromListOn()
-
-    # -- layout ---------------------------------------------------------------------------
 
     def _font(self, size: float) -> int:
         return max(4, int(round(size * self.pl.window_size[1] / 600.0)))
@@ -83,18 +82,7 @@ class Panels:
         w, h = self.pl.window_size
         return max(1e-3, (x1 - x0) * w) / max(1e-3, (y1 - y0) * h)
 
-    def build(self) -> None:
-        pl = self.pl
-        self.renderer(VIEW)
-        pl.set_background(VIEW_BOTTOM, top=VIEW_TOP, all_renderers=False)
-        for where in (BEAUTY, HEAT):
-            ren = self.renderer(where)
-            pl.set_background(PANEL_BG, all_renderers=False)
-            ren.SetInteractive(False)
-        ren = self.renderer(STRIP)
-        pl.set_background(STRIP_BG, all_renderers=False)
-        ren.SetInteractive(False)
-        self.show_error("")
+    # -- view (a) ---------------------------------------------------------------------------
 
     def caption(self, where, text, name, position=(0.01, 0.945), size=8.0, color=INK,
                 backdrop=False):
@@ -108,8 +96,6 @@ class Panels:
             actor.prop.background_color = (1.0, 1.0, 1.0)
             actor.prop.background_opacity = 0.75
         return actor
-
-    # -- view (a) --------------------------------------------------------------------------
 
     def show_surfaces(self) -> None:
         """The tessellated previews (one actor per placed surface)."""
@@ -164,8 +150,7 @@ class Panels:
                                        label_font_size=self._font(10), color=INK,
                                        unconstrained_font_size=True, render=False)
         n = start_grid.n_cells
-        kind = "parallelepipeds" if app.tree_options.enclosure == "parallelepiped" \
-            else "axis boxes"
+        kind = app.enclosure_kind()
         level = f"level {app.level}" + (" and leaves above" if app.cover else "")
         self.caption(VIEW, f"{app.prep.scene.name}: {n} {kind}, {level}", "caption:view")
 
@@ -184,6 +169,137 @@ class Panels:
                              reset_camera=False, pickable=False, render=False)
         self._surface_visibility()
 
+    # -- inspector -------------------------------------------------------------------------
+
+    def _fade(self, faded: bool) -> None:
+        """Fade the level's boxes and the surface while the inspector shows a construction."""
+        if getattr(self, "box_actor", None) is not None:
+            self.box_actor.prop.opacity = FADED_BOX_OPACITY if faded else BOX_OPACITY
+        for actor in getattr(self, "surface_actors", []):
+            actor.prop.opacity = FADED_SURFACE_OPACITY if faded else 1.0
+
+    def clear_inspector(self) -> None:
+        self.renderer(VIEW)
+        for name in _INSPECT:
+            self.pl.remove_actor(f"inspect:{name}", render=False)
+        self.pl.remove_actor("inspect:text", render=False)
+        self.clear_pixel_marker()
+        self._fade(False)
+
+    def clear_pixel_marker(self) -> None:
+        """The marker of the selected pixel (none in view (a))."""
+
+    def _pixel_marker(self, i, j, width, height) -> None:
+        """Mark the selected pixel (none in view (a))."""
+
+    def show_selection(self) -> None:
+        """The model's selection: a part's construction, a ray, or nothing."""
+        app = self.app
+        if app.construction is not None:
+            self.show_part(app.construction)
+        elif app.ray is not None:
+            self.show_ray(app.ray)
+        else:
+            self.clear_inspector()
+
+    def show_part(self, c) -> None:
+        """A part's :class:`app.gui_inspector.PartConstruction`: its patch, u- and v-lines,
+        their end boxes, the corner boxes and the parallelepiped (Figs. 2–5)."""
+        self.clear_inspector()
+        self.construction = c        # what the view shows
+        pl = self.pl
+        self.renderer(VIEW)
+        self._fade(True)
+        add = {"reset_camera": False, "pickable": False, "render": False}
+        if c.patch.n_points:
+            pl.add_mesh(c.patch, color=PATCH, name="inspect:patch", **add)
+        if c.lines.n_points:
+            pl.add_mesh(c.lines, color=(0.05, 0.05, 0.05), line_width=3,
+                        name="inspect:lines", **add)
+        pl.add_mesh(c.line_boxes, color=LINE_BOX, opacity=0.45, show_edges=True,
+                    edge_color=(0.55, 0.42, 0.0), edge_opacity=1.0, line_width=2,
+                    name="inspect:line_boxes", **add)
+        pl.add_mesh(c.corner_boxes, color=CORNER_BOX, opacity=0.4, show_edges=True,
+                    edge_color=(0.5, 0.0, 0.0), edge_opacity=1.0, line_width=2,
+                    name="inspect:corners", **add)
+        if c.parallelepiped is not None:
+            pl.add_mesh(c.parallelepiped, color=PARALLELEPIPED, opacity=0.12,
+                        show_edges=True, edge_color=PARALLELEPIPED, edge_opacity=1.0,
+                        line_width=3, name="inspect:pp", **add)
+        self.caption(VIEW, c.summary, "inspect:text", position=(0.01, 0.015), size=6.5,
+                     backdrop=True)
+
+    def show_ray(self, r) -> None:
+        """A ray's :class:`app.gui_inspector.RayGeometry` (the model's selected pixel): the
+        nodes it was tested against and entered, the leaves iterated, the Newton iterates;
+        a marker on the pixel."""
+        self.clear_inspector()
+        self.ray = r                 # what the view shows
+        _, i, j = self.app.selection
+        height, width = self.app.image.surface_index.shape
+        pl = self.pl
+        self.renderer(VIEW)
+        self._fade(True)
+        add = {"reset_camera": False, "pickable": False, "render": False}
+        if r.tested.n_cells:
+            pl.add_mesh(r.tested, style="wireframe", color=TESTED, line_width=1, opacity=0.5,
+                        name="inspect:tested", **add)
+        if r.entered.n_cells:
+            pl.add_mesh(r.entered, style="wireframe", color=ENTERED, line_width=2,
+                        name="inspect:entered", **add)
+        if r.iterated.n_cells:
+            pl.add_mesh(r.iterated, color=ITERATED, opacity=0.6, show_edges=True,
+                        edge_color=ITERATED, edge_opacity=1.0, line_width=2,
+                        name="inspect:iterated", **add)
+        pl.add_mesh(r.ray, color=RAY, line_width=3, name="inspect:ray", **add)
+        if r.iterates.n_points:
+            pl.add_mesh(r.iterates, color=ITERATE, point_size=10, line_width=2,
+                        render_points_as_spheres=True, style="points" if not
+                        r.iterates.n_lines else None, name="inspect:iterates", **add)
+        if r.hit is not None:
+            pl.add_mesh(pv.PolyData(r.hit[None]), color=RAY, point_size=13,
+                        render_points_as_spheres=True, name="inspect:hit", **add)
+        self.caption(VIEW, r.summary, "inspect:text", position=(0.01, 0.015), size=6.5,
+                     backdrop=True)
+        self._pixel_marker(i, j, width, height)
+
+    def pick_box(self, x, y) -> bool:
+        """Pick the enclosure under display position (x, y) of view (a): the model shows
+        that part's construction; True if there was one."""
+        actor = getattr(self, "box_actor", None)
+        if actor is None or not actor.visibility:
+            return False
+        self._picker.InitializePickList()
+        self._picker.AddPickList(actor)
+        self._picker.Pick(x, y, 0, self.view)
+        cell = self._picker.GetCellId()
+        if cell < 0:
+            return False
+        data = pv.wrap(self._picker.GetDataSet()).cell_data
+        self.app.pick_part(int(data["node_id"][cell]), int(data["surface"][cell]))
+        return True
+
+
+class Panels(SceneView):
+    """Actors and datasets of the desktop window's four subplots."""
+
+    def __init__(self, app):
+        super().__init__(app)
+        self.image_shown = None      # (width, height) of the image in the panels
+
+    def build(self) -> None:
+        pl = self.pl
+        self.renderer(VIEW)
+        pl.set_background(VIEW_BOTTOM, top=VIEW_TOP, all_renderers=False)
+        for where in (BEAUTY, HEAT):
+            ren = self.renderer(where)
+            pl.set_background(PANEL_BG, all_renderers=False)
+            ren.SetInteractive(False)
+        ren = self.renderer(STRIP)
+        pl.set_background(STRIP_BG, all_renderers=False)
+        ren.SetInteractive(False)
+        self.show_error("")
+
     # -- image panels ------------------------------------------------------------------------
 
     def show_image(self, image, preview: bool = False) -> None:
@@ -194,19 +310,8 @@ class Panels:
         self.renderer(BEAUTY)
         self.pl.add_mesh(quad, texture=image_texture(srgb_encode(image.rgb)), name="beauty",
                          **add)
-        hit = image.surface_index >= 0
-        if self.app.heat_quantity == "nodes":
-            values = image.nodes.astype(np.float64)
-            title = "nodes"
-            top = scale_top(values)
-            colours = heatmap_rgb(values, vmax=top)
-            mean = f"{values.mean():.1f} nodes per pixel"
-        else:
-            values = image.iterations.astype(np.float64)
-            title = "iterations"
-            top = scale_top(values[hit])
-            colours = heatmap_rgb(values, vmax=top, mask=hit)
-            mean = f"{image.stats['newton_iterations_per_hit']:.2f} per hit"
+        heat = self.app.heatmap(image)
+        title, top, colours = heat["title"], heat["top"], heat["colours"]
         self.renderer(HEAT)
         for old in [t for t in list(self.pl.scalar_bars.keys())
                     if t in ("iterations", "nodes")]:
@@ -235,119 +340,14 @@ class Panels:
         what = "preview" if preview else "ray traced"
         self.caption(BEAUTY, f"{what} {width}x{height}, {st['trace_seconds'] * 1e3:.0f} ms",
                      "caption:beauty")
-        what_heat = "tree nodes visited" if title == "nodes" else "Newton iterations"
-        self.caption(HEAT, f"{what_heat} per pixel: {mean}", "caption:heat")
+        self.caption(HEAT, heat["caption"], "caption:heat")
         if not preview:
             self.image_shown = (width, height)
-            self.image_camera = self.app.prep.camera
-
-    # -- inspector -------------------------------------------------------------------------
-
-    def _fade(self, faded: bool) -> None:
-        """Fade the level's boxes and the surface while the inspector shows a construction."""
-        if getattr(self, "box_actor", None) is not None:
-            self.box_actor.prop.opacity = FADED_BOX_OPACITY if faded else BOX_OPACITY
-        for actor in getattr(self, "surface_actors", []):
-            actor.prop.opacity = FADED_SURFACE_OPACITY if faded else 1.0
-
-    def clear_inspector(self) -> None:
-        self.renderer(VIEW)
-        for name in _INSPECT:
-            self.pl.remove_actor(f"inspect:{name}", render=False)
-        self.pl.remove_actor("inspect:text", render=False)
-        self.clear_pixel_marker()
-        self._fade(False)
 
     def clear_pixel_marker(self) -> None:
         for where in (BEAUTY, HEAT):
             self.renderer(where)
             self.pl.remove_actor("marker", render=False)
-
-    def show_part(self, k: int, node: int) -> None:
-        """Part ``node`` of surface ``k``: its patch, u- and v-lines, their end boxes, the
-        corner boxes and the parallelepiped (Figs. 2–5)."""
-        self.clear_inspector()
-        app = self.app
-        tree = app.prep.trees[k]
-        placed = app.scene.surfaces[k]
-        c = part_construction(placed.surface, tree.domain[node], placed.params or None,
-                              placed.translate, app.tree_options.enclosure,
-                              label=f"part {node} (level {tree.level[node]})")
-        pl = self.pl
-        self.renderer(VIEW)
-        self._fade(True)
-        add = {"reset_camera": False, "pickable": False, "render": False}
-        if c.patch.n_points:
-            pl.add_mesh(c.patch, color=PATCH, name="inspect:patch", **add)
-        if c.lines.n_points:
-            pl.add_mesh(c.lines, color=(0.05, 0.05, 0.05), line_width=3,
-                        name="inspect:lines", **add)
-        pl.add_mesh(c.line_boxes, color=LINE_BOX, opacity=0.45, show_edges=True,
-                    edge_color=(0.55, 0.42, 0.0), edge_opacity=1.0, line_width=2,
-                    name="inspect:line_boxes", **add)
-        pl.add_mesh(c.corner_boxes, color=CORNER_BOX, opacity=0.4, show_edges=True,
-                    edge_color=(0.5, 0.0, 0.0), edge_opacity=1.0, line_width=2,
-                    name="inspect:corners", **add)
-        if c.parallelepiped is not None:
-            pl.add_mesh(c.parallelepiped, color=PARALLELEPIPED, opacity=0.12,
-                        show_edges=True, edge_color=PARALLELEPIPED, edge_opacity=1.0,
-                        line_width=3, name="inspect:pp", **add)
-        self.caption(VIEW, c.summary, "inspect:text", position=(0.01, 0.015), size=6.5,
-                     backdrop=True)
-        self.construction = c
-        self.selection_bounds = c.line_boxes.bounds if c.parallelepiped is None \
-            else c.parallelepiped.bounds
-
-    def show_ray(self, i: int, j: int) -> None:
-        """The ray of pixel (i, j) of the shown image: the nodes it was tested against and
-        entered, the leaves iterated, the Newton iterates; a marker on the pixel."""
-        from ..core.camera import primary_rays
-        from ..core.intersect import trace_path
-
-        self.clear_inspector()
-        app = self.app
-        width, height = self.image_shown
-        if not (0 <= i < width and 0 <= j < height):
-            raise ValueError(f"pixel ({i}, {j}) outside the {width}x{height} image")
-        origin, dirs = primary_rays(self.image_camera, width, height)
-        d = dirs[j, i, 0]
-        paths = []
-        for tree, kern, placed in zip(app.prep.trees, app.prep.kernels, app.scene.surfaces,
-                                      strict=True):
-            shift = np.asarray(placed.translate, dtype=np.float64)
-            paths.append(trace_path(tree, kern, origin - shift, d,
-                                    options=app.prep.trace_options))
-        r = ray_geometry(paths, app.boxes.frames, [p.surface for p in app.scene.surfaces],
-                         [p.params or None for p in app.scene.surfaces],
-                         [np.asarray(p.translate, dtype=np.float64) for p in app.scene.surfaces],
-                         origin, d, far=2.0 * app.prep.size, label=f"pixel ({i}, {j})")
-        pl = self.pl
-        self.renderer(VIEW)
-        self._fade(True)
-        add = {"reset_camera": False, "pickable": False, "render": False}
-        if r.tested.n_cells:
-            pl.add_mesh(r.tested, style="wireframe", color=TESTED, line_width=1, opacity=0.5,
-                        name="inspect:tested", **add)
-        if r.entered.n_cells:
-            pl.add_mesh(r.entered, style="wireframe", color=ENTERED, line_width=2,
-                        name="inspect:entered", **add)
-        if r.iterated.n_cells:
-            pl.add_mesh(r.iterated, color=ITERATED, opacity=0.6, show_edges=True,
-                        edge_color=ITERATED, edge_opacity=1.0, line_width=2,
-                        name="inspect:iterated", **add)
-        pl.add_mesh(r.ray, color=RAY, line_width=3, name="inspect:ray", **add)
-        if r.iterates.n_points:
-            pl.add_mesh(r.iterates, color=ITERATE, point_size=10, line_width=2,
-                        render_points_as_spheres=True, style="points" if not
-                        r.iterates.n_lines else None, name="inspect:iterates", **add)
-        if r.hit is not None:
-            pl.add_mesh(pv.PolyData(r.hit[None]), color=RAY, point_size=13,
-                        render_points_as_spheres=True, name="inspect:hit", **add)
-        self.caption(VIEW, r.summary, "inspect:text", position=(0.01, 0.015), size=6.5,
-                     backdrop=True)
-        self._pixel_marker(i, j, width, height)
-        self.ray = r
-        self.selection_bounds = r.iterated.bounds if r.iterated.n_cells else r.ray.bounds
 
     def _pixel_marker(self, i, j, width, height) -> None:
         aspect = width / height
@@ -376,18 +376,7 @@ class Panels:
         """Pick what lies under display position (x, y); True if something was picked."""
         where = self._where(x, y)
         if where == VIEW:
-            actor = getattr(self, "box_actor", None)
-            if actor is None or not actor.visibility:
-                return False
-            self._picker.InitializePickList()
-            self._picker.AddPickList(actor)
-            self._picker.Pick(x, y, 0, self.view)
-            cell = self._picker.GetCellId()
-            if cell < 0:
-                return False
-            data = pv.wrap(self._picker.GetDataSet()).cell_data
-            self.app.pick_part(int(data["node_id"][cell]), int(data["surface"][cell]))
-            return True
+            return self.pick_box(x, y)
         if where in (BEAUTY, HEAT) and self.image_shown is not None:
             ren = self.pl.renderers[self.pl.renderers.loc_to_index(where)]
             ren.SetDisplayPoint(x, y, 0)
