@@ -213,7 +213,50 @@ def build_parser() -> argparse.ArgumentParser:
     add_tree_options(g)
     add_trace_options(g)
     g.set_defaults(run=cmd_gui)
+
+    w = sub.add_parser(
+        "web", help="the interactive application in a browser",
+        description="The application of 'paratrace gui' as a web page (trame): the same "
+        "three views and controls, plus text fields for the formulas, domains and defs, a "
+        "slider and a box per parameter, a surface picker and downloads (PNG, EXR, TOML). "
+        "Serves until interrupted; one server holds one user's state (run one per student, "
+        "each on its own --port).")
+    w.add_argument("scene", metavar="SCENE", nargs="?",
+                   help="a scene or surface file or a sample name (default: the goblet)")
+    w.add_argument("--port", type=_port, default=8080, metavar="N",
+                   help="the port to serve on (default 8080)")
+    w.add_argument("--host", default="localhost", metavar="H",
+                   help="the address to listen on (default localhost; 0.0.0.0 for a room)")
+    w.add_argument("--level", type=_count, metavar="N", help="tree level shown at first")
+    w.add_argument("--size", type=_size, metavar="WxH", help="size of the full render pass")
+    add_tree_options(w)
+    add_trace_options(w)
+    w.set_defaults(run=cmd_web)
     return p
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 0 < port < 65536:
+        raise argparse.ArgumentTypeError(f"needs a port number 1-65535, got {text!r}")
+    return port
+
+
+def cmd_web(args) -> int:
+    from importlib.util import find_spec
+
+    missing = [m for m in ("trame", "trame_vuetify", "trame_pyvista", "tomli_w")
+               if find_spec(m) is None]
+    if missing:
+        raise OSError(f"paratrace web needs the web extra (pip install 'paratrace[web]'); "
+                      f"missing {', '.join(missing)}")
+    from .web import run
+
+    return run(args.scene, port=args.port, host=args.host, level=args.level, size=args.size,
+               **tree_options(args).as_dict(), **trace_options(args).as_dict())
 
 
 def cmd_tradeoff(args) -> int:
