@@ -278,6 +278,12 @@ class WebApp(Model):
             except Exception as err:  # noqa: BLE001 - shown in the page, never a crash
                 self.report(err)
 
+    async def settled(self) -> None:
+        """Wait until the deferred full pass, if any, is done (in a notebook: ``await
+        app.settled()`` after a change, before reading the image)."""
+        while self._pending is not None:
+            await asyncio.wait({self._pending})
+
     def _cancel_deferred(self) -> None:
         if self._pending is not None:
             self._pending.cancel()
