@@ -138,7 +138,7 @@ class WebApp(Model):
             "max_iterations": min(self.trace_options.max_iterations, ITERATIONS_RANGE[1]),
             "axis_boxes": self.tree_options.enclosure == "box",
             "reduce": self.tree_options.reduce, "tightness": False, "cover": False,
-            "show_boxes": True, "parallelograms": False, "heat_nodes": False,
+            "show_boxes": True, "parallelograms": False, "heat_nodes": False, "marker": "",
         })
         self._show_control("tolerance", self.tree_options.tolerance)
         self._show_scene()
@@ -241,12 +241,28 @@ class WebApp(Model):
         if not preview:
             self._serial += 1
             s.image_serial = self._serial
+            if self.selection and self.selection[0] == "pixel":
+                s.marker = ""          # a new image: the ray shown is of the old one
 
     def _show_selection(self) -> None:
         if self.plotter is not None:
             self.scene_view.show_selection()
             self._view_dirty = True
         self.state.inspector = self.inspector_text()
+        self.state.marker = self._marker_style()
+
+    def _marker_style(self) -> str:
+        """CSS of the ring around the selected pixel over images (b) and (c) ('' if none),
+        in percent of the image (as the desktop's marker, a pixel and a half around)."""
+        if self.selection is None or self.selection[0] != "pixel" or self.image is None:
+            return ""
+        _, i, j = self.selection
+        height, width = self.image.surface_index.shape
+        pad = 1.5
+        return (f"position: absolute; pointer-events: none; border: 2px solid #cc0d8c; "
+                f"left: {100 * (i - pad) / width:.3f}%; top: {100 * (j - pad) / height:.3f}%; "
+                f"width: {100 * (1 + 2 * pad) / width:.3f}%; "
+                f"height: {100 * (1 + 2 * pad) / height:.3f}%;")
 
     def _show_status(self, text: str) -> None:
         self.state.status = text
@@ -551,8 +567,10 @@ def _page(app: WebApp):
                             with v3.VCol(cols=4):
                                 html.Div("(a) {{ view_caption }}", id="view-caption",
                                          classes="text-caption")
-                                with html.Div(style="height: 300px; position: relative;",
-                                              id="view"):
+                                # the images' aspect (VIEW_SIZE), so that the render frames
+                                # what the view shows
+                                with html.Div(style="width: 100%; aspect-ratio: 4 / 3; "
+                                                    "position: relative;", id="view"):
                                     view = PyVistaRemoteView(
                                         app.plotter, interactive_ratio=1, still_ratio=1,
                                         interactor_events=("view_events",
@@ -565,15 +583,21 @@ def _page(app: WebApp):
                             with v3.VCol(cols=4):
                                 html.Div("(b) {{ render_caption }}", id="render-caption",
                                          classes="text-caption")
-                                html.Img(src=("render_src",), id="render",
-                                         style=_IMG_STYLE, click=_PICK)
+                                with html.Div(style="position: relative;"):
+                                    html.Img(src=("render_src",), id="render",
+                                             style=_IMG_STYLE, click=_PICK)
+                                    html.Div(v_if="marker", style=("marker",),
+                                             classes="pixel-marker")
                                 html.Span("{{ image_serial }}", id="image-serial",
                                           style="display: none;")
                             with v3.VCol(cols=4):
                                 html.Div("(c) {{ heat_caption }}", id="heat-caption",
                                          classes="text-caption")
-                                html.Img(src=("heat_src",), id="heat", style=_IMG_STYLE,
-                                         click=_PICK)
+                                with html.Div(style="position: relative;"):
+                                    html.Img(src=("heat_src",), id="heat",
+                                             style=_IMG_STYLE, click=_PICK)
+                                    html.Div(v_if="marker", style=("marker",),
+                                             classes="pixel-marker")
                                 html.Div("{{ heat_top }}", classes="text-caption")
                         with v3.VRow(dense=True):
                             with v3.VCol(cols=3):

@@ -155,6 +155,7 @@ def test_clicking_a_pixel_shows_its_ray(page):
     page.wait_for_selector(f"#inspector:has-text('pixel ({i}, {j})')")
     text = page.locator("#inspector").inner_text()
     assert "enclosures tested" in text and "hit t = " in text and "Newton steps" in text
+    assert page.locator(".pixel-marker").count() == 2       # on the render and the heatmap
     heat = page.locator("#heat")
     box = heat.bounding_box()
     heat.click(position={"x": box["width"] * 0.1, "y": box["height"] * 0.1})
@@ -207,6 +208,21 @@ def test_a_slider_change_shows_a_preview_first_then_the_full_image(page, record_
     record_property("slider_to_full_image_ms", round(full_ms))
     print(f"\nslider change -> preview {preview_ms:.0f} ms, -> full image {full_ms:.0f} ms "
           f"(waited {end - start:.0f} ms)")
+
+
+def test_two_tabs_on_one_server_show_one_state(browser, server, page):
+    # README "One server, one user": a second tab is a second view of the same session
+    other = browser.new_page(viewport={"width": 1400, "height": 900})
+    try:
+        other.set_default_timeout(WAIT_MS)
+        other.goto(server)
+        other.wait_for_selector("#view-caption:has-text('level 9')")
+        thumb = page.locator(".v-input:has(#level) .v-slider-thumb")
+        thumb.focus()
+        thumb.press("ArrowLeft")
+        other.wait_for_selector("#view-caption:has-text('level 8')")
+    finally:
+        other.close()
 
 
 def test_downloads_from_the_page(page, tmp_path):
