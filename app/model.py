@@ -29,12 +29,15 @@ import math
 import time
 from dataclasses import replace
 
+import numpy as np
+
 from ..core.config import TraceOptions, TreeOptions
 from ..core.expr import FormulaError
 from ..core.render import prepare, render
 from ..core.scene import Light, SceneError, load_scene
 from ..core.verify import verify
-from .gui_views import LevelBoxes, headlight_position
+from .gui_views import LevelBoxes, headlight_position, scale_top
+from .images import heatmap_rgb
 
 #: Default height of the full render pass (the width follows the 3-D view's aspect): small, so
 #: that the application stays responsive on two cores (about 0.5–1 M rays per second).
@@ -430,11 +433,6 @@ class Model:
         """The heatmap of ``image`` as shown: ``colours`` (H, W, 3) in [0, 1], ``title``
         (``"iterations"`` or ``"nodes"``), ``top`` of the colour scale, the ``mean`` line and
         the panel's ``caption``."""
-        import numpy as np
-
-        from .gui_views import scale_top
-        from .images import heatmap_rgb
-
         hit = image.surface_index >= 0
         if self.heat_quantity == "nodes":
             values = image.nodes.astype(np.float64)
@@ -474,8 +472,6 @@ class Model:
     def pick_pixel(self, i: int, j: int) -> None:
         """Show the ray of pixel (column i, row j from the top) of the shown image: the nodes
         it visited and its Newton path (Sect. 4)."""
-        import numpy as np
-
         from ..core.camera import primary_rays
         from ..core.intersect import trace_path
         from .gui_inspector import ray_geometry

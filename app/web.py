@@ -311,6 +311,11 @@ class WebApp(Model):
         self._verify_due = True
         self.refresh(progressive=True)
 
+    def close(self) -> None:
+        """Give the server's render window back (the server itself stops with its loop)."""
+        self._cancel_deferred()
+        self.plotter.close()
+
     # -- what the page's controls do ------------------------------------------------------
 
     def _guard(self, fn, *args):
@@ -361,12 +366,10 @@ class WebApp(Model):
 
     def _on_param(self, key: str, value) -> None:
         k, name = key.split(":", 1)
-        before = self.scene.surfaces[int(k)].params.get(name)
         self.set_param(name, value, surface=int(k))
         if self.error:   # the slider and the box go back to the value in force
             self.state.params = self._param_rows()
-        elif before == self.scene.surfaces[int(k)].params.get(name):
-            self.state.params = self._param_rows()
+            self.state.dirty("params")
 
     def apply_fields(self, texts: dict | None = None) -> bool:
         """Take the page's formula fields (``texts`` by field name, else the state's): those

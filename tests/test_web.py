@@ -19,7 +19,7 @@ def app():
     app, _layout = web.build("torus", size=(40, 30))
     app.state.ready()                # as when the server runs: changes flush to listeners
     yield app
-    app.plotter.close()
+    app.close()
 
 
 def _reset(app):
