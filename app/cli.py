@@ -452,6 +452,9 @@ def add_tree_options(p: argparse.ArgumentParser) -> None:
                    help=f"enclosure of a part (default {d.enclosure})")
     g.add_argument("--no-reduce", dest="reduce", action="store_false",
                    help="skip the bottom-up reduction of parents")
+    g.add_argument("--no-box-if-tighter", dest="box_if_tighter", action="store_false",
+                   help="keep every node's parallelepiped, even where its axis box is "
+                   "tighter (the paper's enclosures, Figs. 6-7)")
     g.add_argument("--no-tree-cache", dest="tree_cache", action="store_false",
                    help="build the tree afresh and do not store it (render, verify; the cache "
                    "is PARATRACE_CACHE_DIR/trees, capped by PARATRACE_TREE_CACHE_SIZE, "

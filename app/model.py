@@ -222,10 +222,16 @@ class Model:
         self._levels_of, self._levels_rows = self.prep.trees, out
         return out
 
-    def enclosure_kind(self) -> str:
-        """What the enclosures are called in captions: parallelepipeds or axis boxes."""
-        return "parallelepipeds" if self.tree_options.enclosure == "parallelepiped" \
-            else "axis boxes"
+    def enclosure_kind(self, level: int | None = None) -> str:
+        """What the enclosures of a level (default the shown one) are called in captions:
+        parallelepipeds, axis boxes, or enclosures of both kinds (nodes keep their axis box
+        where it is tighter, ``TreeOptions.box_if_tighter``)."""
+        if self.tree_options.enclosure != "parallelepiped":
+            return "axis boxes"
+        level = self.level if level is None else level
+        boxed = sum(int(np.count_nonzero(t.boxed()[t.level == level]))
+                    for t in self.prep.trees)
+        return f"enclosures ({boxed} axis boxes, tighter)" if boxed else "parallelepipeds"
 
     def _rebuild(self, what: str = "tree") -> None:
         """Build the trees again (options or parameters changed) and redraw everything."""
@@ -284,6 +290,11 @@ class Model:
         """Bottom-up reduction of the parents on or off; rebuilds."""
         self._set_tree(reduce=bool(on))
         self._show_control("reduce", self.tree_options.reduce)
+
+    def set_box_if_tighter(self, on: bool) -> None:
+        """Nodes keep their axis box where it is tighter (the traversal's enclosures, the
+        default) or always their parallelepiped (the paper's, Figs. 6-7); rebuilds."""
+        self._set_tree(box_if_tighter=bool(on))
 
     def _set_tree(self, **changes) -> bool:
         """New tree options (rebuilds if they differ); False if they are invalid."""

@@ -81,6 +81,10 @@ class TreeOptions(_Options):
         ``"parallelepiped"`` (Sect. 2) or ``"box"`` (axis-aligned interval box).
     reduce : bool
         Bottom-up reduction of each parent by its children's extents (Sect. 4).
+    box_if_tighter : bool
+        Each node keeps its axis box instead of its parallelepiped where the box is tighter
+        (fewer unbounded widths, else a smaller volume), and the traversal uses it (with the
+        reduction only). Off, every node keeps the paper's parallelepiped (Figs. 6-7).
 
     A limit that stops the subdivision is never silent: the tree counts the parts it stopped
     (``Tree.limits``) and the command line warns.
@@ -95,6 +99,7 @@ class TreeOptions(_Options):
     singular_width: float = 1e-3
     enclosure: str = "parallelepiped"
     reduce: bool = True
+    box_if_tighter: bool = True
 
     def __post_init__(self):
         if not self.tolerance > 0:

@@ -302,7 +302,7 @@ def _axis_box(m, inv_t, ok, bounds, rec, out):
 
 
 @numba.njit(parallel=True, **_JIT)
-def _reduce(recs, children, level, dirs, bounds, out):
+def _reduce(recs, children, level, dirs, bounds, box_if_tighter, out):
     """Bottom-up reduction (Sect. 4), rounded outward.
 
     Each parent's slabs are cut to the hull of its children's (already reduced) enclosures
@@ -322,12 +322,12 @@ def _reduce(recs, children, level, dirs, bounds, out):
         while start > 0 and level[start - 1] == level[end - 1]:
             start -= 1
         for i in prange(start, end):
-            _reduce_node(recs, children, dirs, out, hull_box, i)
+            _reduce_node(recs, children, dirs, out, hull_box, box_if_tighter, i)
         end = start
 
 
 @numba.njit(**_JIT)
-def _reduce_node(recs, children, dirs, out, hull_box, i):
+def _reduce_node(recs, children, dirs, out, hull_box, box_if_tighter, i):
     """Reduce node i from its children (see :func:`_reduce`) and set its axis box."""
     inv_t = np.empty((3, 3))
     empty = int(recs[i, enc.FLAGS]) & enc.FLAG_EMPTY
@@ -361,7 +361,7 @@ def _reduce_node(recs, children, dirs, out, hull_box, i):
             if lo <= hi:
                 hull_box[i, j, 0], hull_box[i, j, 1] = lo, hi
     # the tighter of the two enclosures is the node's (and the traversal's)
-    if not empty and _box_is_tighter(dirs[i], out[i], hull_box[i]):
+    if box_if_tighter and not empty and _box_is_tighter(dirs[i], out[i], hull_box[i]):
         for j in range(3):
             for k in range(3):
                 dirs[i, j, k] = 1.0 if j == k else 0.0
@@ -488,6 +488,11 @@ class Tree:
     def is_leaf(self) -> np.ndarray:
         return self.children[:, 0] < 0
 
+    def boxed(self) -> np.ndarray:
+        """Nodes whose enclosure is their axis box (slab normals the axes): every node with
+        ``enclosure="box"``, else those where the box was tighter (``box_if_tighter``)."""
+        return np.all(self.directions == np.eye(3), axis=(1, 2))
+
     def levels(self) -> list[dict]:
         """Per tree level: ``level``, ``nodes``, ``volume_parallelepiped`` (the enclosures as
         built), ``volume_unreduced`` (before the reduction), ``volume_box`` (the axis-aligned
@@ -570,7 +575,7 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
     if options.reduce:
         # reduced bottom-up; a node whose axis box is tighter keeps the box (dirs = I)
         bounds = np.empty_like(unreduced)
-        _reduce(recs, children, level, dirs, unreduced, bounds)
+        _reduce(recs, children, level, dirs, unreduced, bool(options.box_if_tighter), bounds)
     else:
         bounds = unreduced
     leaf = children[:, 0] < 0

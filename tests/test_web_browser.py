@@ -135,15 +135,16 @@ def test_typing_a_formula_redraws_and_a_bad_one_says_why_and_keeps_the_image(pag
 def test_level_slider_changes_the_box_count(page):
     from paratrace.app.model import Model
 
-    counts = Model("torus", size=SIZE).boxes     # the same tree, built here
+    model = Model("torus", size=SIZE)           # the same tree, built here
+    counts = model.boxes
     caption = page.locator("#view-caption")
-    assert f"{counts.count(9)} parallelepipeds, level 9" in caption.inner_text()
+    assert f"{counts.count(9)} {model.enclosure_kind(9)}, level 9" in caption.inner_text()
     thumb = page.locator(".v-input:has(#level) .v-slider-thumb")
     thumb.focus()
     thumb.press("ArrowLeft")
     thumb.press("ArrowLeft")
     page.wait_for_selector("#view-caption:has-text('level 7')")
-    assert f"{counts.count(7)} parallelepipeds, level 7" in caption.inner_text()
+    assert f"{counts.count(7)} {model.enclosure_kind(7)}, level 7" in caption.inner_text()
     assert counts.count(7) != counts.count(9)
 
 

@@ -34,7 +34,7 @@ def test_status_line_says_parts_depth_times_and_ratio(make_app):
     assert f"{tree.parts} parts ({tree.leaves} leaves), depth {tree.depth}" in status
     assert "built " in status and "traced 120x108 in" in status
     assert f"{app.image.stats['newton_iterations_per_hit']:.2f} iterations/hit" in status
-    assert f"level 8: {lv['nodes']} parallelepipeds, box/enclosure volume {ratio:.3g}" \
+    assert f"level 8: {lv['nodes']} {app.enclosure_kind()}, box/enclosure volume {ratio:.3g}" \
         in status
     assert app.plotter.renderers[3].actors["status"].input == status
 
