@@ -25,6 +25,13 @@ Examples
 >>> (du, dv), = tangents(g, [f])
 >>> g.to_text(dv)
 'u'
+
+Second order (for the curvatures of the shading, not for the enclosures) is the same
+transformation applied to the tangents: :func:`second_tangents` gives ``(f_uu, f_uv, f_vv)``.
+
+>>> (uu, uv, vv), = second_tangents(g, [f])
+>>> g.to_text(uu), g.to_text(uv), vv is None
+('-sin(u)', '1', True)
 """
 
 from __future__ import annotations
@@ -54,6 +61,27 @@ def tangents(g: Graph, outputs: list[int]) -> list[tuple[int | None, int | None]
         du[i] = _tangent(g, i, du, "u")
         dv[i] = _tangent(g, i, dv, "v")
     return [(du[o], dv[o]) for o in outputs]
+
+
+def second_tangents(g: Graph, outputs: list[int]) -> list[tuple[int | None, ...]]:
+    """The second derivative nodes ``(d²/du², d²/du dv, d²/dv²)`` of each output, added to
+    ``g``: :func:`tangents` of the tangents (Eqs. 3.7–3.8 applied twice). ``f_uv`` is taken as
+    the v-tangent of ``f_u`` (equal to the u-tangent of ``f_v`` wherever f is C²).
+
+    Returns
+    -------
+    list of (int or None, int or None, int or None)
+        ``None`` is a structural zero.
+    """
+    first = tangents(g, outputs)
+    todo = [t for pair in first for t in pair if t is not None]
+    second = dict(zip(todo, tangents(g, todo), strict=True))
+    out = []
+    for fu, fv in first:
+        uu, uv = second.get(fu, (None, None)) if fu is not None else (None, None)
+        vv = second[fv][1] if fv is not None else None
+        out.append((uu, uv, vv))
+    return out
 
 
 def _log(g: Graph, f: int) -> int:
@@ -152,6 +180,12 @@ def _tangent(g: Graph, i: int, d: dict[int, int | None], var: str) -> int | None
         sel = "min_d" if name == "min" else "max_d"
         return op(sel, a[0], a[1], da[0] if da[0] is not None else zero,
                   da[1] if da[1] is not None else zero)
-    if name in ("sign", "min_d", "max_d"):
-        return None  # piecewise constant (sign) or only needed to first order
+    if name in ("min_d", "max_d"):  # a selection: select the operands' derivatives
+        if da[2] is None and da[3] is None:
+            return None
+        zero = const(0.0)
+        return op(name, a[0], a[1], da[2] if da[2] is not None else zero,
+                  da[3] if da[3] is not None else zero)
+    if name == "sign":
+        return None  # piecewise constant
     raise ValueError(f"no derivative rule for {name!r}")

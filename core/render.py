@@ -9,8 +9,14 @@ surfaces with ``mirror > 0`` (up to ``max_bounces``), several samples per pixel 
 ``samples > 1``; the statistics count every kind of ray, so that this is visible.
 
 Surfaces are two-sided: the normal is turned to face the ray, and the back side has its own
-colour (:attr:`core.scene.PlacedSurface.back`). A scene without lights gets one headlight
-beside the camera, without shadows (docs/formats.rst).
+colour (:attr:`core.scene.PlacedSurface.back`); the front is the side s_u × s_v points to.
+A surface's diffuse colour comes from its colouring (:mod:`core.coloring`, ``color_by``);
+its highlight from its ``specular`` strength and ``shininess`` exponent; each light adds its
+``color`` times its ``intensity``. A scene without lights gets one white headlight of
+intensity 1 beside the camera (:func:`headlight`), without shadows (docs/formats.rst).
+
+A placed surface (:mod:`core.transform`) is traced in its own frame: every ray is taken there
+with the same ray parameter t, and the normals come back by the inverse transpose.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from . import coloring as colouring
 from .camera import diagonal, framing_camera, primary_rays, tree_box
 from .config import TraceOptions, TreeOptions
 from .intersect import COUNT_FIELDS, FAILURES, ITERATIONS, NODES, RETRIES, UNSETTLED, trace
@@ -28,10 +35,10 @@ from .scene import Light, Scene
 from .tree import Tree
 from .tree_cache import cached_tree
 
-#: Blinn–Phong constants: ambient share, specular weight and exponent.
+#: Blinn–Phong ambient share (each surface has its own specular strength and exponent).
 AMBIENT = 0.12
-SPECULAR = 0.25
-SHININESS = 40.0
+#: The headlight: this far beside the camera, up and to the right, relative to the scene's size.
+HEADLIGHT_OFFSET = 0.3
 #: Secondary rays start this far (relative to the scene's size) from their surface point.
 SECONDARY_TMIN = 1e-7
 #: Rows per band (progress is reported per band).
@@ -52,6 +59,7 @@ class Prepared:
     build_seconds: float
     tree_options: TreeOptions
     trace_options: TraceOptions
+    colorings: list = field(default_factory=list)
 
 
 @dataclass
@@ -96,16 +104,18 @@ def prepare(scene: Scene, tree_options: TreeOptions | None = None,
         build_s += built.build_seconds
         trees.append(tree)
         kernels.append(k)
-        b_lo, b_hi = _bounds(tree)
-        lo = np.minimum(lo, b_lo + placed.translate)
-        hi = np.maximum(hi, b_hi + placed.translate)
+        b_lo, b_hi = placed.transform.box(*_bounds(tree))
+        lo = np.minimum(lo, b_lo)
+        hi = np.maximum(hi, b_hi)
     if not np.all(np.isfinite(lo) & np.isfinite(hi)):
         lo, hi = np.full(3, -1.0), np.full(3, 1.0)
     size = min(diagonal(lo, hi), np.finfo(float).max) or 1.0
     camera = scene.camera or framing_camera(lo, hi)
-    lights = list(scene.lights) or [_headlight(camera, size)]
+    lights = list(scene.lights) or [headlight(camera, size)]
+    colorings = [colouring.coloring(placed, tree.params)
+                 for placed, tree in zip(scene.surfaces, trees, strict=True)]
     return Prepared(scene, trees, kernels, camera, lights, size, compile_s, build_s,
-                    tree_options, trace_options)
+                    tree_options, trace_options, colorings)
 
 
 def _bounds(tree: Tree):
@@ -116,11 +126,13 @@ def _bounds(tree: Tree):
     return tree_box(tree)
 
 
-def _headlight(camera, size: float) -> Light:
+def headlight(camera, size: float) -> Light:
+    """The light of a scene without ``[[light]]``: white, intensity 1, no shadows, at
+    :data:`HEADLIGHT_OFFSET` times the scene's size up and to the right of the camera."""
     from .camera import frame
 
     f, r, w = frame(camera)
-    pos = np.asarray(camera.position) + 0.3 * size * (r + w)
+    pos = np.asarray(camera.position) + HEADLIGHT_OFFSET * size * (r + w)
     return Light(tuple(pos.tolist()), 1.0, False)
 
 
@@ -163,7 +175,7 @@ def nearest(prep: Prepared, o, d, tmin=0.0, tmax=np.inf):
     """The nearest hit of rays ``o + t d`` over all surfaces of a prepared scene.
 
     Returns ``(t, uv, normal, surface, counts)``: t (inf for a miss), (u, v), the
-    unnormalised normal s_u × s_v, the surface's index (-1 for a miss), and the per-ray
+    unnormalised normal s_u × s_v of the placed surface, the surface's index (-1 for a miss), and the per-ray
     counters of :func:`core.intersect.trace` summed over the surfaces. Each surface is traced
     only up to the nearest hit found so far.
     """
@@ -175,12 +187,13 @@ def nearest(prep: Prepared, o, d, tmin=0.0, tmax=np.inf):
     total = np.zeros((n, COUNT_FIELDS), np.int64)
     for k, (placed, tree, kern) in enumerate(zip(prep.scene.surfaces, prep.trees,
                                                 prep.kernels, strict=True)):
-        hits, counts = trace(tree, kern, o - np.asarray(placed.translate), d, tmin,
-                             np.minimum(tmax, t), prep.trace_options)
+        so, sd = placed.transform.to_surface(o, d)
+        hits, counts = trace(tree, kern, so, sd, tmin, np.minimum(tmax, t),
+                             prep.trace_options)
         better = hits[:, 0] < t
         t[better] = hits[better, 0]
         uv[better] = hits[better, 1:3]
-        nrm[better] = hits[better, 3:6]
+        nrm[better] = placed.transform.normal(hits[better, 3:6])
         idx[better] = k
         total += counts
     return t, uv, nrm, idx, total
@@ -210,8 +223,9 @@ def _occluded(prep: Prepared, o, d, tmax, pixel, per_pixel, counter):
         todo = ~blocked
         if not todo.any():
             break
-        hits, counts = trace(tree, kern, o[todo] - np.asarray(placed.translate), d[todo],
-                             tmin, tmax[todo], prep.trace_options, any_hit=True)
+        so, sd = placed.transform.to_surface(o[todo], d[todo])
+        hits, counts = trace(tree, kern, so, sd, tmin, tmax[todo], prep.trace_options,
+                             any_hit=True)
         blocked[np.flatnonzero(todo)[hits[:, 0] < np.inf]] = True
         np.add.at(per_pixel, pixel[todo], counts)
         counter.totals += counts.sum(axis=0)
@@ -219,7 +233,19 @@ def _occluded(prep: Prepared, o, d, tmax, pixel, per_pixel, counter):
     return blocked
 
 
-def _shade(prep: Prepared, o, d, t, nrm, idx, pixel, per_pixel, counter, depth):
+def _base(prep: Prepared, uv, idx, back) -> np.ndarray:
+    """The diffuse colour of each hit (``idx`` its surface, ``back`` its side), from each
+    surface's colouring (:func:`core.coloring.base_colors`)."""
+    base = np.empty((len(idx), 3))
+    for k, placed in enumerate(prep.scene.surfaces):
+        sel = idx == k
+        if sel.any():
+            base[sel] = colouring.base_colors(placed, prep.colorings[k], prep.trees[k].params,
+                                              uv[sel], back[sel])
+    return base
+
+
+def _shade(prep: Prepared, o, d, t, uv, nrm, idx, pixel, per_pixel, counter, depth):
     """Colour of each ray (hit or background), following mirrors up to max_bounces."""
     scene = prep.scene
     n = len(d)
@@ -236,9 +262,9 @@ def _shade(prep: Prepared, o, d, t, nrm, idx, pixel, per_pixel, counter, depth):
     nn[~good] = -d[h][~good]                     # a degenerate normal: face the ray
     back = np.einsum("ij,ij->i", nn, d[h]) > 0
     nn[back] *= -1.0
-    front = np.array([s.color for s in scene.surfaces])
-    rear = np.array([s.back for s in scene.surfaces])
-    base = np.where(back[:, None], rear[idx[h]], front[idx[h]])
+    base = _base(prep, uv[h], idx[h], back)
+    specular = np.array([s.specular for s in scene.surfaces])[idx[h]]
+    shininess = np.array([s.shininess for s in scene.surfaces])[idx[h]]
     local = AMBIENT * base
     for light in prep.lights:
         to = np.asarray(light.position, dtype=np.float64) - p
@@ -253,9 +279,9 @@ def _shade(prep: Prepared, o, d, t, nrm, idx, pixel, per_pixel, counter, depth):
             lit[sel[blocked]] = False
         half = ldir - d[h]
         half /= np.maximum(np.linalg.norm(half, axis=1), 1e-300)[:, None]
-        spec = np.maximum(np.einsum("ij,ij->i", nn, half), 0.0) ** SHININESS
-        contrib = light.intensity * (base * np.maximum(lam, 0.0)[:, None]
-                                     + SPECULAR * spec[:, None])
+        spec = specular * np.maximum(np.einsum("ij,ij->i", nn, half), 0.0) ** shininess
+        contrib = light.intensity * np.asarray(light.color) * (
+            base * np.maximum(lam, 0.0)[:, None] + spec[:, None])
         local += np.where(lit[:, None], contrib, 0.0)
     mirror = np.array([s.mirror for s in scene.surfaces])[idx[h]]
     color[h] = local
@@ -266,9 +292,9 @@ def _shade(prep: Prepared, o, d, t, nrm, idx, pixel, per_pixel, counter, depth):
         ro = p[sel]
         rpix = pixel[h][sel]
         tmin = SECONDARY_TMIN * prep.size
-        rt, _, rn, ri, _ = _nearest(prep, ro, rd, tmin, np.inf, rpix, per_pixel, counter,
-                                 "reflection")
-        rc = _shade(prep, ro, rd, rt, rn, ri, rpix, per_pixel, counter, depth + 1)
+        rt, ruv, rn, ri, _ = _nearest(prep, ro, rd, tmin, np.inf, rpix, per_pixel, counter,
+                                      "reflection")
+        rc = _shade(prep, ro, rd, rt, ruv, rn, ri, rpix, per_pixel, counter, depth + 1)
         m = mirror[sel, None]
         color[h[sel]] = (1.0 - m) * local[sel] + m * rc
     return color
@@ -337,7 +363,7 @@ def render_pixels(prep: Prepared, pixels, width: int, height: int, samples: int,
     hit = pi >= 0
     tally.hits += int(hit.sum())
     tally.hit_iterations += int(iters[hit].sum())
-    color = _shade(prep, o, d, t, pn, pi, pixel, per_pixel, tally, 0)
+    color = _shade(prep, o, d, t, puv, pn, pi, pixel, per_pixel, tally, 0)
     rgb = color.reshape(n, s, 3).mean(axis=1)
     alpha = hit.reshape(n, s).mean(axis=1)
     # the first sample's hit gives the pixel's data
@@ -394,11 +420,23 @@ class Canvas:
         scene (the tree's numbers), ``seconds`` the wall time of the rendering."""
         h, w = self.height, self.width
         per = self.counts.reshape(h, w, COUNT_FIELDS)
-        image = Image(self.rgb.reshape(h, w, 3), self.alpha.reshape(h, w),
+        rgb = self.rgb.reshape(h, w, 3)
+        index = self.index.reshape(h, w)
+        colorings = [dict(c) for c in summary.get("colorings", [])]
+        for k, c in enumerate(colorings):
+            if c["color_by"] in colouring.COUNTERS:
+                # the counters' map multiplies the shading, over the whole image's range
+                counts = per[..., ITERATIONS if c["color_by"] == "iterations" else NODES]
+                mask = index == k
+                lo, hi = c.get("range") or colouring.counter_range(counts[mask])
+                rgb = colouring.counter_overlay(rgb, counts, mask, lo, hi)
+                c.update(range=[lo, hi], label=colouring.LABELS[c["color_by"]])
+        image = Image(rgb, self.alpha.reshape(h, w),
                       self.depth.reshape(h, w), self.normal.reshape(h, w, 3),
-                      self.uv.reshape(h, w, 2), self.index.reshape(h, w),
+                      self.uv.reshape(h, w, 2), index,
                       per[..., ITERATIONS], per[..., NODES])
         image.stats = _stats(summary, self.tally, w, h, self.samples, seconds)
+        image.stats["colorings"] = colorings
         return image
 
 
@@ -414,13 +452,14 @@ def summary(prep: Prepared) -> dict:
         "enclosure": prep.tree_options.enclosure, "reduced": prep.tree_options.reduce,
         "tree_options": prep.tree_options.as_dict(),
         "trace_options": prep.trace_options.as_dict(),
+        "colorings": [c.as_dict() for c in prep.colorings],
     }
 
 
 def with_camera(prep: Prepared, camera) -> Prepared:
     """The prepared scene seen from another camera: the trees and kernels are shared; a
     scene without lights gets the new camera's headlight."""
-    lights = list(prep.scene.lights) or [_headlight(camera, prep.size)]
+    lights = list(prep.scene.lights) or [headlight(camera, prep.size)]
     return replace(prep, camera=camera, lights=lights)
 
 

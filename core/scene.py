@@ -25,8 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .codegen import Kernels, compile_kernels, surface_outputs
+from .codegen import Kernels, compile_kernels, compile_second, evaluate_second, surface_outputs
 from .expr import FormulaError, Graph, printable
+from .transform import Transform, TransformError, axis_angle, euler
 
 #: Folder of the sample surfaces shipped with paratrace.
 SAMPLE_DIR = Path(__file__).resolve().parent.parent / "sample_surfaces"
@@ -97,6 +98,7 @@ class Surface:
             raise (err.with_source(self.source) if self.source else err) from None
         self.outputs = surface_outputs(self.graph, xyz)
         self._kernels: Kernels | None = None
+        self._second = None
 
     @classmethod
     def from_formulas(cls, x, y, z, u=(0.0, 1.0), v=(0.0, 1.0), params=None, **kw):
@@ -123,6 +125,17 @@ class Surface:
     def evaluate(self, u, v, params=None):
         """``s, s_u, s_v`` at points ``(u, v)``; see :meth:`core.codegen.Kernels.evaluate`."""
         return self.kernels().evaluate(u, v, self._values(params))
+
+    def second_derivatives(self, u, v, params=None):
+        """``s_uu, s_uv, s_vv`` at points ``(u, v)``: second-order automatic differentiation
+        (:func:`core.codegen.compile_second`, compiled on first use)."""
+        if self._second is None:
+            xyz = [self.outputs[0], self.outputs[3], self.outputs[6]]
+            try:
+                self._second = compile_second(self.graph, xyz, self.name)
+            except FormulaError as err:
+                raise (err.with_source(self.source) if self.source else err) from None
+        return evaluate_second(self._second, u, v, self._values(params))
 
     def enclose(self, u, v, params=None):
         """Enclosures over the box ``u × v``; see :meth:`core.codegen.Kernels.enclose`."""
@@ -331,8 +344,17 @@ def camera_from_dict(table, source=None) -> Camera:
 
 _SCENE_KEYS = ("camera", "render", "surface", "light")
 _RENDER_KEYS = ("width", "height", "samples", "max_bounces", "background")
-_PLACED_KEYS = ("file", "color", "back_color", "mirror", "translate", "params")
-_LIGHT_KEYS = ("position", "intensity", "shadows")
+_TRANSFORM_KEYS = ("scale", "rotate", "translate", "matrix")
+_PLACED_KEYS = ("file", "color", "back_color", "mirror", "specular", "shininess", "params",
+                "color_by", "uv_pattern", "uv_period", "color_range", *_TRANSFORM_KEYS)
+_LIGHT_KEYS = ("position", "intensity", "shadows", "color")
+#: The colouring modes of a surface (``color_by``, docs/formats.rst "Colouring").
+COLOR_MODES = ("constant", "uv", "normal", "gaussian_curvature", "mean_curvature", "area",
+               "iterations", "nodes")
+#: The patterns of ``color_by = "uv"``.
+UV_PATTERNS = ("checker", "stripes")
+#: Cells of the uv pattern per parameter direction when ``uv_period`` is not given.
+UV_CELLS = 8
 
 #: Direction (from the centre) of the camera that frames a surface without a ``[camera]``.
 DEFAULT_VIEW = (1.0, -2.0, 1.2)
@@ -356,11 +378,34 @@ class Light:
     position: tuple[float, float, float]
     intensity: float = 1.0
     shadows: bool = False
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+
+#: Specular strength and exponent of the Blinn–Phong highlight when a surface names none.
+SPECULAR = 0.25
+SHININESS = 40.0
+
+
+def default_back(color) -> tuple[float, float, float]:
+    """The back side's colour when ``back_color`` is not given: the front's complement,
+    pulled toward a mid grey — orange (0.9, 0.6, 0.3) gets a slate blue, green a mauve, grey
+    stays a (lighter or darker) grey — so that the other side reads as the other side.
+
+    Examples
+    --------
+    >>> default_back((0.9, 0.6, 0.3))
+    (0.3, 0.45, 0.6)
+    """
+    return tuple(round(0.25 + 0.5 * (1.0 - c), 12) for c in color)
 
 
 @dataclass
 class PlacedSurface:
-    """A surface in a scene, with its material and placement."""
+    """A surface in a scene, with its material, colouring and placement.
+
+    ``transform`` maps the surface's frame into the scene (:class:`core.transform.Transform`);
+    without one, the surface is only shifted by ``translate``.
+    """
 
     surface: Surface
     color: tuple[float, float, float] = (0.9, 0.6, 0.3)
@@ -368,14 +413,35 @@ class PlacedSurface:
     mirror: float = 0.0
     translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
     params: dict[str, float] = field(default_factory=dict)
+    transform: Transform | None = None
+    color_by: str = "constant"
+    uv_pattern: str = "checker"
+    uv_period: tuple[float, float] | None = None
+    color_range: tuple[float, float] | None = None
+    specular: float = SPECULAR
+    shininess: float = SHININESS
+
+    def __post_init__(self):
+        if self.transform is None:
+            self.transform = Transform.compose(translate=self.translate)
+        if self.color_by not in COLOR_MODES:
+            raise ValueError(f"color_by must be one of {', '.join(COLOR_MODES)}")
 
     @property
     def back(self) -> tuple[float, float, float]:
-        """The back side's colour: given, else a cool tint of the front (visibly different)."""
+        """The back side's colour: given, else :func:`default_back` of the front."""
         if self.back_color is not None:
             return self.back_color
-        c = self.color
-        return (0.35 * c[0] + 0.15, 0.35 * c[1] + 0.35, 0.35 * c[2] + 0.55)
+        return default_back(self.color)
+
+    @property
+    def period(self) -> tuple[float, float]:
+        """The uv pattern's period in u and in v: given, or the domain in
+        :data:`UV_CELLS` cells."""
+        if self.uv_period is not None:
+            return self.uv_period
+        s = self.surface
+        return ((s.u[1] - s.u[0]) / UV_CELLS, (s.v[1] - s.v[0]) / UV_CELLS)
 
 
 @dataclass
@@ -394,6 +460,10 @@ class Scene:
 
     @property
     def name(self) -> str:
+        """The title of the scene: a surface file's ``name``, a scene file's stem."""
+        if len(self.surfaces) == 1 and self.source is not None and \
+                self.surfaces[0].surface.source == self.source:
+            return self.surfaces[0].surface.name
         if self.source and Path(self.source).parent != SAMPLE_DIR:
             return Path(self.source).stem
         return self.surfaces[0].surface.name if len(self.surfaces) == 1 else "scene"
@@ -497,7 +567,14 @@ def _placed(table, k: int, path: Path | None) -> PlacedSurface:
     back = _color(table["back_color"], prefix + "back_color", source) \
         if "back_color" in table else None
     mirror = _unit_interval(table.get("mirror", 0.0), prefix + "mirror", source)
-    translate = vector3(table.get("translate", [0, 0, 0]), prefix + "translate", source)
+    specular = _unit_interval(table.get("specular", SPECULAR), prefix + "specular", source)
+    shininess = constant(table.get("shininess", SHININESS), prefix + "shininess", source)
+    if not 1.0 <= shininess <= 10000.0:
+        raise SceneError(f"{shininess:g} is not in [1, 10000]", source=source,
+                         field=prefix + "shininess")
+    transform = _transform(table, prefix, source)
+    translate = tuple(float(x) for x in transform.offset)
+    coloring = _coloring(table, prefix, source)
     overrides = table.get("params", {})
     if not isinstance(overrides, dict):
         raise SceneError("must be a table", source=source, field=prefix + "params")
@@ -513,7 +590,95 @@ def _placed(table, k: int, path: Path | None) -> PlacedSurface:
         if not spec.min <= params[name] <= spec.max:
             raise SceneError(f"value {params[name]:g} outside [min, max] = [{spec.min:g}, "
                              f"{spec.max:g}]", source=source, field=f"{prefix}params.{name}")
-    return PlacedSurface(surface, color, back, mirror, translate, params)
+    return PlacedSurface(surface, color, back, mirror, translate, params, transform,
+                         specular=specular, shininess=shininess, **coloring)
+
+
+def _transform(table, prefix: str, source) -> Transform:
+    """The placement of a ``[[surface]]``: ``scale``, ``rotate``, ``translate`` (p' = T·R·S·p)
+    or ``matrix`` alone (docs/formats.rst "Transforms")."""
+    if "matrix" in table:
+        others = [k for k in ("scale", "rotate", "translate") if k in table]
+        if others:
+            raise SceneError(f"give either matrix or {'/'.join(others)}, not both",
+                             source=source, field=prefix + "matrix")
+        rows = table["matrix"]
+        if not isinstance(rows, list) or len(rows) not in (3, 4) or \
+                not all(isinstance(r, list) and len(r) == 4 for r in rows):
+            raise SceneError("must be 3 or 4 rows of 4 numbers (row major)", source=source,
+                             field=prefix + "matrix")
+        m = [[constant(c, f"{prefix}matrix[{i}][{j}]", source) for j, c in enumerate(r)]
+             for i, r in enumerate(rows)]
+        try:
+            return Transform.from_matrix(m)
+        except TransformError as err:
+            raise SceneError(str(err), source=source, field=prefix + "matrix") from None
+    scale = table.get("scale", 1.0)
+    if isinstance(scale, list):
+        scale = vector3(scale, prefix + "scale", source)
+    else:
+        scale = (constant(scale, prefix + "scale", source),) * 3
+    if not all(c != 0.0 for c in scale):
+        raise SceneError("scale factors must not be 0", source=source, field=prefix + "scale")
+    rotation = _rotation(table["rotate"], prefix + "rotate", source) \
+        if "rotate" in table else None
+    translate = vector3(table.get("translate", [0, 0, 0]), prefix + "translate", source)
+    try:
+        return Transform.compose(scale, rotation, translate)
+    except TransformError as err:
+        raise SceneError(str(err), source=source,
+                         field=prefix + ("scale" if "scale" in table else "rotate")) from None
+
+
+def _rotation(value, name: str, source) -> np.ndarray:
+    """``[angle_degrees, ax, ay, az]`` (axis–angle) or ``{ x = .., y = .., z = .. }``
+    (degrees about x, then y, then z)."""
+    if isinstance(value, dict):
+        check_keys(value, ("x", "y", "z"), source=source, prefix=name + ".")
+        return euler(*(constant(value.get(k, 0.0), f"{name}.{k}", source) for k in "xyz"))
+    if not isinstance(value, list) or len(value) != 4:
+        raise SceneError("must be [angle_degrees, ax, ay, az] or { x = .., y = .., z = .. }",
+                         source=source, field=name)
+    angle = constant(value[0], f"{name}[0]", source)
+    axis = [constant(c, f"{name}[{k + 1}]", source) for k, c in enumerate(value[1:])]
+    try:
+        return axis_angle(angle, axis)
+    except TransformError as err:
+        raise SceneError(str(err), source=source, field=name) from None
+
+
+def _coloring(table, prefix: str, source) -> dict:
+    """``color_by``, ``uv_pattern``, ``uv_period`` and ``color_range`` (docs/formats.rst
+    "Colouring"), as keyword arguments of :class:`PlacedSurface`."""
+    mode = table.get("color_by", "constant")
+    if mode not in COLOR_MODES:
+        close = difflib.get_close_matches(str(mode), COLOR_MODES, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else \
+            f"; one of {', '.join(COLOR_MODES)}"
+        raise SceneError(f"unknown colouring {mode!r}{hint}", source=source,
+                         field=prefix + "color_by")
+    pattern = table.get("uv_pattern", "checker")
+    if pattern not in UV_PATTERNS:
+        raise SceneError(f"must be one of {', '.join(UV_PATTERNS)}", source=source,
+                         field=prefix + "uv_pattern")
+    period = None
+    if "uv_period" in table:
+        p = table["uv_period"]
+        if not isinstance(p, list) or len(p) != 2:
+            raise SceneError("must be [period_u, period_v]", source=source,
+                             field=prefix + "uv_period")
+        period = tuple(constant(c, f"{prefix}uv_period[{k}]", source) for k, c in enumerate(p))
+        if not all(c > 0 for c in period):
+            raise SceneError("periods must be > 0", source=source, field=prefix + "uv_period")
+    rng = None
+    if "color_range" in table:
+        r = table["color_range"]
+        if not isinstance(r, list) or len(r) != 2:
+            raise SceneError("must be [low, high]", source=source, field=prefix + "color_range")
+        rng = tuple(constant(c, f"{prefix}color_range[{k}]", source) for k, c in enumerate(r))
+        if not rng[0] < rng[1]:
+            raise SceneError("need low < high", source=source, field=prefix + "color_range")
+    return {"color_by": mode, "uv_pattern": pattern, "uv_period": period, "color_range": rng}
 
 
 def _light(table, k: int, source) -> Light:
@@ -529,4 +694,6 @@ def _light(table, k: int, source) -> Light:
     shadows = table.get("shadows", False)
     if not isinstance(shadows, bool):
         raise SceneError("must be true or false", source=source, field=prefix + "shadows")
-    return Light(vector3(table["position"], prefix + "position", source), intensity, shadows)
+    color = _color(table.get("color", [1, 1, 1]), prefix + "color", source)
+    return Light(vector3(table["position"], prefix + "position", source), intensity, shadows,
+                 color)

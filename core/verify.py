@@ -96,9 +96,10 @@ def reference_hits(prep, origin, dirs, options: ReferenceOptions | None = None,
     start = time.perf_counter()
     for k, (placed, tree, kern) in enumerate(zip(prep.scene.surfaces, prep.trees,
                                                 prep.kernels, strict=True)):
-        o = np.asarray(origin) - np.asarray(placed.translate)
+        # the very rays the tracer traces in the surface's frame (core.transform)
+        o, d = placed.transform.to_surface(np.asarray(origin, dtype=np.float64)[None], dirs)
         s = placed.surface
-        ref = reference_trace(kern, tree.params, (s.u[0], s.u[1], s.v[0], s.v[1]), o, dirs,
+        ref = reference_trace(kern, tree.params, (s.u[0], s.u[1], s.v[0], s.v[1]), o[0], d,
                               0.0, np.inf, options)
         boxes += int(ref.boxes.sum())
         _combine(ref, k, status, lo, hi, uv, which)
@@ -246,7 +247,7 @@ def _normal_error(prep, ref_uv, ref_k, fast_n, fast_k, sel) -> float:
             continue
         params = prep.trees[k].params
         _, su, sv = placed.surface.kernels().evaluate(ref_uv[idx, 0], ref_uv[idx, 1], params)
-        nr = np.cross(su, sv)
+        nr = placed.transform.normal(np.cross(su, sv))
         nf = fast_n[idx]
         ok = (np.linalg.norm(nr, axis=1) > 0) & (np.linalg.norm(nf, axis=1) > 0)
         if not ok.any():
