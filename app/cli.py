@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..core.coloring import MAPPED
 from ..core.config import ENCLOSURES, TraceOptions, TreeOptions
 from ..core.expr import FormulaError, Graph, printable
-from ..core.scene import SceneError, Surface, load_surface, resolve, sample_names
+from ..core.scene import COLOR_MODES, SceneError, Surface, load_surface, resolve, sample_names
 from . import files
 from .files import atomic_output, json_text, remove_temporaries, together
 from .limits import MAX_SAMPLES, check_memory, default_max_memory, memory_needed, parse_bytes
@@ -121,6 +122,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--nodes-heatmap", metavar="OUT.png",
                    help="tree nodes visited per pixel, with a colour scale")
     r.add_argument("--stats", metavar="OUT.json", help="the statistics (docs/formats.rst) as JSON")
+    r.add_argument("--legend", metavar="OUT.png",
+                   help="colour bars of the surfaces coloured by a number (color_by "
+                   "curvature, area, iterations, nodes)")
+    r.add_argument("--color-by", choices=COLOR_MODES, metavar="MODE",
+                   help="colour every surface by MODE instead of its scene's color_by: "
+                   f"{', '.join(COLOR_MODES)}")
     r.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="a parameter value of the (first) surface (may repeat)")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
@@ -784,6 +791,15 @@ def cmd_render(args) -> int:
         raise UsageError(f"paratrace render: -o {output}: unsupported image format "
                          f"'{Path(output).suffix}' (use .png or .exr)")
     _apply_params(scene, args)
+    if args.color_by:
+        if cluster_address(args):
+            raise UsageError("paratrace render: --color-by is not sent to a cluster; set "
+                             "color_by in the scene file instead")
+        for placed in scene.surfaces:
+            placed.color_by = args.color_by
+    if args.legend and not any(p.color_by in MAPPED for p in scene.surfaces):
+        raise UsageError(f"paratrace render: --legend {args.legend}: no surface is coloured "
+                         f"by a number (color_by {', '.join(MAPPED)}; or --color-by)")
     width, height = args.size or (scene.render.width, scene.render.height)
     samples = args.samples or scene.render.samples
     scene.render = replace(scene.render, width=width, height=height, samples=samples)
@@ -793,14 +809,15 @@ def cmd_render(args) -> int:
     with together() as outputs:            # every output renamed at the end, or none
         _stage_outputs(outputs, "render", [
             ("-o", output), ("--heatmap", args.heatmap),
-            ("--nodes-heatmap", args.nodes_heatmap), ("--stats", args.stats)],
+            ("--nodes-heatmap", args.nodes_heatmap), ("--stats", args.stats),
+            ("--legend", args.legend)],
             _inputs(scene))
         address = cluster_address(args)
         if address:
             image = _render_on_cluster(args, address, scene, tree_opts, trace_opts)
         else:
             image = _render_image(args, _prepare(args, scene, tree_opts, trace_opts))
-        _write_render_outputs(args, image, output)
+        _write_render_outputs(args, image, output, _inputs(scene))
     st = image.stats
     if st.get("unsettled_rays"):
         print(f"paratrace: warning: {st['unsettled_rays']} ray(s) unsettled: a nearer hit than "
@@ -912,9 +929,10 @@ def cluster_sweep(cluster, scene, width: int, height: int, time_size, progress):
     return rows, ref
 
 
-def _write_render_outputs(args, image, output: str) -> None:
+def _write_render_outputs(args, image, output: str, inputs=()) -> None:
     """Write every output of ``render`` asked for (to their temporaries, inside
     :func:`cmd_render`'s :func:`app.files.together`)."""
+    from ..core.coloring import colormap
     from . import images
 
     st = image.stats
@@ -922,7 +940,9 @@ def _write_render_outputs(args, image, output: str) -> None:
     import warnings
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", images.Float32RangeWarning)
-        images.write_image(output, image.rgb, data)
+        attributes = images.render_attributes(st, inputs) \
+            if Path(output).suffix.lower() == ".exr" else None
+        images.write_image(output, image.rgb, data, attributes)
     for w in caught:                   # values beyond float32: one line each (README)
         if issubclass(w.category, images.Float32RangeWarning):
             print(f"paratrace: warning: {w.message}", file=sys.stderr)
@@ -938,6 +958,11 @@ def _write_render_outputs(args, image, output: str) -> None:
                              vmax=_scale_top(image.nodes.ravel()))
     if args.stats:
         images.write_json(args.stats, st)
+    if args.legend:
+        names = st.get("surfaces") or []
+        images.write_legend(args.legend, [
+            (name, c["label"], tuple(c["range"]), colormap(c["color_by"]))
+            for name, c in zip(names, st["colorings"], strict=True) if "range" in c])
 
 
 def cmd_verify(args) -> int:

@@ -240,7 +240,7 @@ def _check_channels(channels, clipped=None) -> tuple[list[str], np.ndarray]:
     return names, np.ascontiguousarray(np.stack(planes, axis=2))
 
 
-def write_exr(path, channels: dict[str, np.ndarray]) -> None:
+def write_exr(path, channels: dict[str, np.ndarray], attributes: dict | None = None) -> None:
     """Write named float32 channels to a zip-compressed OpenEXR file, atomically.
 
     Parameters
@@ -252,11 +252,17 @@ def write_exr(path, channels: dict[str, np.ndarray]) -> None:
         ``N.x N.y N.z``, ``uv.u uv.v``, ``surface.index``, ``stats.iterations``,
         ``stats.nodes``). Every channel is stored as 32-bit float, never as uint, so counts
         stay counts (integers must stay within 2**24) and NaN and ±inf survive.
+    attributes : dict, optional
+        Header attributes: a string, an int, a float, or a 4×4 array (stored as an OpenEXR
+        ``m44f``; OpenImageIO's ``worldtocamera`` and ``worldtoNDC`` become OpenEXR's
+        standard ``worldToCamera`` and ``worldToNDC``).
 
     Notes
     -----
-    OpenEXR keeps channels sorted by name; the order given is stored in the
-    ``paratrace:channels`` attribute (a JSON list) and :func:`read_exr` restores it.
+    OpenEXR keeps a file's channel list sorted by name (the library's rule, whatever order
+    a writer gives), and OpenImageIO reads ``R G B A Z`` first and the rest sorted; the order
+    given is stored in the ``paratrace:channels`` attribute (a JSON list) and
+    :func:`read_exr` restores it.
 
     Values beyond float32 (a hit farther than 3.4e38, a parameter of 1e300): a *finite*
     value whose magnitude exceeds :data:`FLOAT32_MAX` is stored as ``±FLOAT32_MAX`` (the
@@ -287,11 +293,38 @@ def write_exr(path, channels: dict[str, np.ndarray]) -> None:
     spec.attribute(CHANNEL_ORDER_ATTRIBUTE, json.dumps(names, allow_nan=False))
     if clipped:
         spec.attribute(FLOAT32_CLIPPED_ATTRIBUTE, json.dumps(clipped, allow_nan=False))
+    for name, value in (attributes or {}).items():
+        if isinstance(value, np.ndarray) and value.shape == (4, 4):
+            spec.attribute(name, oiio.TypeDesc("matrix"),
+                           tuple(float(x) for x in value.ravel()))
+        elif isinstance(value, (str, int, float)) and not isinstance(value, bool):
+            spec.attribute(name, value)
+        else:
+            raise ValueError(f"attribute '{name}': not a string, number or 4x4 matrix")
     _oiio_write(_check_target(path), spec, pixels)
     if clipped:
         what = ", ".join(f"{n} in '{name}'" for name, n in clipped.items())
         warnings.warn(f"{Path(path).name}: {what} beyond float32's range (|x| > 3.4e38), "
                       f"stored as +-{FLOAT32_MAX:.8g}", Float32RangeWarning, stacklevel=2)
+
+
+def read_attributes(path) -> dict:
+    """The header attributes of an image file as OpenImageIO names them (a matrix as a
+    4×4 array, the rest as their Python values)."""
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise OSError(f"cannot read '{path}': {oiio.geterror()}")
+    try:
+        spec = inp.spec()
+        out = {}
+        for a in spec.extra_attribs:
+            value = a.value
+            if str(a.type) == "matrix":
+                value = np.array(value, dtype=np.float64).reshape(4, 4)
+            out[a.name] = value
+        return out
+    finally:
+        inp.close()
 
 
 def read_exr(path) -> dict[str, np.ndarray]:
@@ -329,13 +362,15 @@ def read_exr(path) -> dict[str, np.ndarray]:
 
 # Format by suffix
 
-def write_image(path, rgb, channels: dict[str, np.ndarray] | None = None) -> None:
+def write_image(path, rgb, channels: dict[str, np.ndarray] | None = None,
+                attributes: dict | None = None) -> None:
     """Write a render by the suffix of ``path``: ``.png`` or ``.exr``.
 
     ``.png`` gets the picture only (:func:`write_png` of ``rgb``; ``channels`` are data and are
     not written, ``A`` included, so the picture stays opaque). ``.exr`` gets ``R G B`` from
     ``rgb``, then ``A`` if ``channels`` has it, then the other channels in the order given.
-    Any other suffix raises :class:`ValueError`.
+    ``attributes`` go into an EXR's header (:func:`write_exr`). Any other suffix raises
+    :class:`ValueError`.
     """
     suffix = Path(path).suffix.lower()
     if suffix not in (".png", ".exr"):
@@ -353,7 +388,7 @@ def write_image(path, rgb, channels: dict[str, np.ndarray] | None = None) -> Non
     if "A" in channels:
         planes["A"] = channels.pop("A")
     planes.update(channels)
-    write_exr(path, planes)
+    write_exr(path, planes, attributes)
 
 
 # Heatmaps of per-pixel statistics
@@ -543,3 +578,80 @@ def write_json(path, obj) -> None:
     text = json_text(obj, indent=2) + "\n"
     with atomic_output(_check_target(path), "wb") as f:
         f.write(text.encode("utf-8"))
+
+
+# EXR metadata of a render
+
+def render_attributes(stats: dict, inputs=()) -> dict:
+    """The EXR header attributes of a render (docs/formats.rst "Image files"): OpenEXR's
+    standard ``worldToCamera`` and ``worldToNDC`` of the camera
+    (:func:`core.camera.world_to_camera`, :func:`core.camera.world_to_ndc`), the vertical
+    field of view, the names of the surfaces in the order of ``surface.index``, the SHA-256
+    of the scene file and of every file it reads, paratrace's version, the tree and
+    iteration options and the colourings.
+
+    ``stats`` are the render's statistics (:attr:`core.render.Image.stats`), ``inputs`` the
+    files read (the scene file first).
+    """
+    import hashlib
+    from types import SimpleNamespace
+
+    from .. import __version__
+    from ..core.camera import world_to_camera, world_to_ndc
+
+    cam = SimpleNamespace(**stats["camera"])
+    width, height = stats["width"], stats["height"]
+    digests = {}
+    for path in inputs:
+        with open(path, "rb") as f:
+            digests[str(path)] = hashlib.sha256(f.read()).hexdigest()
+    out = {
+        "worldtocamera": world_to_camera(cam),
+        "worldtoNDC": world_to_ndc(cam, width, height),
+        "paratrace:fov": float(cam.fov),
+        "paratrace:camera": json.dumps(stats["camera"]),
+        "paratrace:surfaces": json.dumps(stats.get("surfaces") or []),
+        "paratrace:version": __version__,
+        "paratrace:tree_options": json_text(stats.get("tree_options") or {}),
+        "paratrace:trace_options": json_text(stats.get("trace_options") or {}),
+        "paratrace:colorings": json_text(stats.get("colorings") or []),
+        "paratrace:inputs_sha256": json.dumps(digests),
+    }
+    if inputs:
+        out["paratrace:scene_sha256"] = digests[str(inputs[0])]
+    return out
+
+
+# Colour bars of mapped colourings
+
+def write_legend(path, entries) -> None:
+    """Write a PNG with one labelled colour bar per mapped colouring, atomically.
+
+    ``entries`` are ``(title, label, (lo, hi), table)``: the surface's name, what is mapped,
+    the range, and the display colour table (:func:`core.coloring.colormap`), drawn as the
+    render maps it (linearly between the table's rows, saturating beyond the range).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import LinearSegmentedColormap, Normalize
+    from matplotlib.figure import Figure
+
+    entries = list(entries)
+    if not entries:
+        raise ValueError("no mapped colouring to draw a legend for")
+    target = _check_target(path)
+    rows = len(entries)
+    fig = Figure(figsize=(5.0, 1.1 * rows + 0.2), dpi=_DPI, facecolor="white")
+    FigureCanvasAgg(fig)
+    for k, (title, label, (lo, hi), table) in enumerate(entries):
+        bottom = 1.0 - (k + 1) / rows
+        ax = fig.add_axes((0.06, bottom + 0.55 / rows, 0.88, 0.18 / rows))
+        cmap = LinearSegmentedColormap.from_list("paratrace", np.asarray(table), N=256)
+        bar = fig.colorbar(ScalarMappable(norm=Normalize(lo, hi), cmap=cmap), cax=ax,
+                           orientation="horizontal", extend="both")
+        bar.ax.tick_params(labelsize=9)
+        bar.set_label(label, fontsize=10)
+        ax.set_title(title if len(title) <= 60 else title[:57] + "...", fontsize=10,
+                     fontweight="bold")
+    with atomic_output(target, "wb") as f:
+        fig.savefig(f, format="png", dpi=_DPI, metadata={"Software": _SOFTWARE})

@@ -66,6 +66,42 @@ def primary_rays(camera, width: int, height: int, samples: int = 1):
     return np.asarray(camera.position, dtype=np.float64), d
 
 
+def world_to_camera(camera) -> np.ndarray:
+    """The OpenEXR ``worldToCamera`` matrix (4×4, row vectors: ``[x y z 1] · M``) of the
+    camera: camera space has its origin at the pinhole, x along the right vector r, y along
+    the true up w and z along the viewing direction f (left-handed, as OpenEXR's standard
+    attribute says).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as C
+    >>> m = world_to_camera(C(position=(0, -5, 0), look_at=(0, 0, 0), up=(0, 0, 1), fov=40))
+    >>> (np.array([1.0, 0.0, 2.0, 1.0]) @ m).round(12).tolist()
+    [1.0, 2.0, 5.0, 1.0]
+    """
+    f, r, w = frame(camera)
+    pos = np.asarray(camera.position, dtype=np.float64)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = r, w, f
+    m[3, :3] = -(pos @ m[:3, :3])
+    return m
+
+
+def world_to_ndc(camera, width: int, height: int) -> np.ndarray:
+    """The OpenEXR ``worldToNDC`` matrix (4×4, row vectors) of the camera and image size:
+    ``[x y z 1] · M = (X, Y, Z, W)``, and ``(X/W, Y/W)`` are the point's normalised device
+    coordinates, (0, 0) the image's upper left corner and (1, 1) its lower right, so that
+    the primary ray of pixel (i, j) (docs/formats.rst "Camera") lands at
+    ``((i + 0.5)/width, (j + 0.5)/height)``."""
+    t = math.tan(math.radians(camera.fov) / 2.0)
+    a = width / height
+    project = np.array([[0.5 / (a * t), 0.0, 0.0, 0.0],
+                        [0.0, -0.5 / t, 0.0, 0.0],
+                        [0.5, 0.5, 1.0, 1.0],
+                        [0.0, 0.0, 0.0, 0.0]])
+    return world_to_camera(camera) @ project
+
+
 #: The camera's position and the framed box are kept within this magnitude, so that every
 #: primary ray (and the reference's interval arithmetic on it) stays finite.
 FRAMING_LIMIT = 1e300

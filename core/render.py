@@ -175,9 +175,9 @@ def nearest(prep: Prepared, o, d, tmin=0.0, tmax=np.inf):
     """The nearest hit of rays ``o + t d`` over all surfaces of a prepared scene.
 
     Returns ``(t, uv, normal, surface, counts)``: t (inf for a miss), (u, v), the
-    unnormalised normal s_u × s_v of the placed surface, the surface's index (-1 for a miss), and the per-ray
-    counters of :func:`core.intersect.trace` summed over the surfaces. Each surface is traced
-    only up to the nearest hit found so far.
+    unnormalised normal s_u × s_v of the placed surface, the surface's index (-1 for a
+    miss), and the per-ray counters of :func:`core.intersect.trace` summed over the
+    surfaces. Each surface is traced only up to the nearest hit found so far.
     """
     n = len(d)
     t = np.full(n, np.inf)
@@ -453,6 +453,10 @@ def summary(prep: Prepared) -> dict:
         "tree_options": prep.tree_options.as_dict(),
         "trace_options": prep.trace_options.as_dict(),
         "colorings": [c.as_dict() for c in prep.colorings],
+        "surfaces": [placed.surface.name for placed in prep.scene.surfaces],
+        "camera": {"position": [float(x) for x in prep.camera.position],
+                   "look_at": [float(x) for x in prep.camera.look_at],
+                   "up": [float(x) for x in prep.camera.up], "fov": float(prep.camera.fov)},
     }
 
 
@@ -514,5 +518,7 @@ def _stats(summary: dict, tally: Tally, width, height, samples, seconds) -> dict
         "effects": effects,
         "tree_options": summary.get("tree_options"),
         "trace_options": summary.get("trace_options"),
+        "surfaces": summary.get("surfaces"),
+        "camera": summary.get("camera"),
     })
     return out

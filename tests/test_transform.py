@@ -10,8 +10,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from paratrace.app.cli import main
 from paratrace.core.render import prepare
-from paratrace.core.scene import (PlacedSurface, Scene, SceneError, load_scene, load_surface,
-                                  sample_names)
+from paratrace.core.scene import (
+    PlacedSurface,
+    Scene,
+    SceneError,
+    load_scene,
+    load_surface,
+    sample_names,
+)
 from paratrace.core.transform import Transform, apply, axis_angle, euler
 from paratrace.core.verify import verify
 
