@@ -955,7 +955,7 @@ def _write_render_outputs(args, image, output: str, inputs=()) -> None:
     if args.nodes_heatmap:
         images.write_heatmap(args.nodes_heatmap, image.nodes, mask=None,
                              label="tree nodes visited per pixel",
-                             vmax=_scale_top(image.nodes.ravel()))
+                             vmax=_scale_top(image.nodes.ravel()), hits=hit)
     if args.stats:
         images.write_json(args.stats, st)
     if args.legend:

@@ -469,8 +469,31 @@ def _heatmap_layout(height: int, width: int) -> dict[str, int]:
             "top": _MARGIN + _TITLE, "img_w": img_w, "img_h": img_h}
 
 
+def heatmap_words(values, shown, hits=None) -> str:
+    """The line under a heatmap's title: minimum, mean and maximum over the ``shown`` pixels,
+    and how many pixels those are — and, given ``hits``, how many hit a surface.
+
+    Examples
+    --------
+    >>> v = np.array([[3.0, 5.0], [1.0, 1.0]])
+    >>> heatmap_words(v, np.ones((2, 2), bool), hits=np.array([[True, False], [False, False]]))
+    'min 1   mean 2.5   max 5   (over 4 pixels; 1 of 4 hit a surface)'
+    >>> heatmap_words(v, np.array([[True, True], [False, False]]))
+    'min 3   mean 4   max 5   (2 of 4 pixels hit, grey: no hit)'
+    """
+    if not shown.any():
+        return f"no pixel hit (0 of {shown.size})"
+    x = values[shown]
+    words = f"min {x.min():.4g}   mean {x.mean():.4g}   max {x.max():.4g}   "
+    if hits is not None:
+        return words + (f"(over {shown.sum()} pixels; {int(np.count_nonzero(hits))} of "
+                        f"{shown.size} hit a surface)")
+    words += f"({shown.sum()} of {shown.size} pixels hit"
+    return words + (", grey: no hit)" if not shown.all() else ")")
+
+
 def write_heatmap(path, values, label: str = "Newton iterations per pixel", mask=None,
-                  vmax=None) -> None:
+                  vmax=None, hits=None) -> None:
     """Write a PNG heatmap of per-pixel counts with a colour bar, atomically.
 
     The render's pixels are drawn as they are (each one an integer-sized square, no smoothing:
@@ -490,6 +513,10 @@ def write_heatmap(path, values, label: str = "Newton iterations per pixel", mask
         True where the primary ray hit; default: every finite value.
     vmax : float, optional
         Top of the colour scale (default: the largest hit value); share it to compare heatmaps.
+    hits : array (H, W) of bool, optional
+        Where the primary ray hit a surface, when that is not ``mask`` (the nodes heatmap
+        shows every pixel, since a missing ray visits nodes too): the title then counts the
+        pixels shown and, separately, those that hit.
 
     Examples
     --------
@@ -514,14 +541,7 @@ def write_heatmap(path, values, label: str = "Newton iterations per pixel", mask
     scale = lay["scale"]
     pixels = _to_uint8(np.repeat(np.repeat(rgb, scale, axis=0), scale, axis=1))
 
-    # Statistics over hit pixels
-    if hit.any():
-        shown = values[hit]
-        stats = (f"min {shown.min():.4g}   mean {shown.mean():.4g}   max {shown.max():.4g}   "
-                 f"({hit.sum()} of {hit.size} pixels hit")
-        stats += ", grey: no hit)" if not hit.all() else ")"
-    else:
-        stats = f"no pixel hit (0 of {hit.size})"
+    stats = heatmap_words(values, hit, hits)
 
     # Figure with the image placed pixel for pixel (figimage does not resample)
     fig_w, fig_h = lay["fig_w"], lay["fig_h"]

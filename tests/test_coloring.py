@@ -242,3 +242,29 @@ def test_bad_material_keys_are_one_line_errors(tmp_path, capsys, key, value, wor
     assert main(["render", str(path), "-o", str(tmp_path / "x.png"), "--size", "8x6"]) == 2
     err = capsys.readouterr().err
     assert f"surface[0].{key}" in err and words in err and err.count("\n") == 1, err
+
+
+def _grid(s, n=60):
+    u = np.linspace(*s.u, n)[1:-1]
+    v = np.linspace(*s.v, n + 1)[:-1]
+    return np.meshgrid(u, v, indexing="ij")
+
+
+@pytest.mark.parametrize("name", ["sphere", "raindrop", "goblet"])
+def test_surfaces_of_revolution_face_outward(name):
+    from paratrace.core.scene import load_surface
+    s = load_surface(name)
+    p, su, sv = s.evaluate(*_grid(s))
+    radial = p * np.array([1.0, 1.0, 0.0])           # away from the z axis
+    d = np.einsum("ijk,ijk->ij", np.cross(su, sv), radial)
+    assert np.mean(d > 0) > 0.95 and not (d < 0).any(), name   # 0 only at the poles
+
+
+@pytest.mark.parametrize("name", ["torus", "seashell"])
+def test_tubes_face_out_of_the_tube(name):
+    from paratrace.core.scene import load_surface
+    s = load_surface(name)
+    p, su, sv = s.evaluate(*_grid(s))
+    centre = p.mean(axis=1, keepdims=True)           # of each cross-section u = const
+    d = np.einsum("ijk,ijk->ij", np.cross(su, sv), p - centre)
+    assert np.mean(d > 0) > 0.99, name
