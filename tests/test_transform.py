@@ -163,3 +163,44 @@ def test_identity_and_translation_leave_directions_untouched():
     o, sd = t.to_surface(np.zeros((1, 3)), d)
     assert sd is d or np.array_equal(sd, d)
     assert o.tolist() == [[-1.0, -2.0, -3.0]]
+
+
+def test_a_rotated_surface_looks_as_the_surface_seen_by_the_counter_rotated_camera():
+    from paratrace.core.render import render
+    from paratrace.core.scene import Camera, Light
+    rot = axis_angle(37.0, (1.0, -2.0, 0.5))
+    shift = np.array([0.3, -0.2, 0.1])
+    cam = Camera((0.5, -3.5, 2.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 40.0)
+    light = np.array([2.0, -3.0, 4.0])
+    torus = load_surface("torus")
+    placed = Scene([PlacedSurface(torus, transform=Transform.compose(rotation=rot,
+                                                                     translate=shift))],
+                   [Light(tuple(light), 1.0, True)], cam)
+
+    def back(p):      # the scene's point p in the surface's frame
+        return tuple(rot.T @ (np.asarray(p) - shift))
+
+    seen = Scene([PlacedSurface(torus)], [Light(back(light), 1.0, True)],
+                 Camera(back(cam.position), back(cam.look_at), tuple(rot.T @ cam.up), 40.0))
+    a, b = render(prepare(placed), 48, 36), render(prepare(seen), 48, 36)
+    both = np.isfinite(a.depth) & np.isfinite(b.depth)
+    assert both.sum() > 200
+    assert (np.isfinite(a.depth) != np.isfinite(b.depth)).sum() <= 3     # silhouette pixels
+    assert np.allclose(a.depth[both], b.depth[both], rtol=1e-9)
+    assert np.allclose(a.rgb[both], b.rgb[both], atol=1e-6)
+    assert np.allclose(a.uv[both], b.uv[both], atol=1e-6)
+    assert a.stats["shadow_rays"] > 0 and a.stats["reflection_rays"] == 0
+    na = a.normal[both]
+    nb = b.normal[both] @ rot.T            # the surface frame's normals, rotated into the scene
+    assert np.allclose(na, nb, atol=1e-6)
+
+
+def test_a_rotated_mirror_reflects_only_when_asked():
+    from paratrace.core.render import render
+    t = Transform.compose((1.0, 1.0, 0.5), euler(20.0, 10.0, 0.0), (0.0, 0.0, 0.0))
+    torus = load_surface("torus")
+    plain = render(prepare(Scene([PlacedSurface(torus, transform=t)], [], None)), 32, 24)
+    shiny = render(prepare(Scene([PlacedSurface(torus, transform=t, mirror=0.6)], [], None)),
+                   32, 24)
+    assert plain.stats["reflection_rays"] == 0 < shiny.stats["reflection_rays"]
+    assert np.all(np.isfinite(shiny.rgb))
