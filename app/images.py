@@ -629,13 +629,13 @@ def render_attributes(stats: dict, inputs=()) -> dict:
         "worldtocamera": world_to_camera(cam),
         "worldtoNDC": world_to_ndc(cam, width, height),
         "paratrace:fov": float(cam.fov),
-        "paratrace:camera": json.dumps(stats["camera"]),
-        "paratrace:surfaces": json.dumps(stats.get("surfaces") or []),
+        "paratrace:camera": json.dumps(stats["camera"], allow_nan=False),
+        "paratrace:surfaces": json.dumps(stats.get("surfaces") or [], allow_nan=False),
         "paratrace:version": __version__,
         "paratrace:tree_options": json_text(stats.get("tree_options") or {}),
         "paratrace:trace_options": json_text(stats.get("trace_options") or {}),
         "paratrace:colorings": json_text(stats.get("colorings") or []),
-        "paratrace:inputs_sha256": json.dumps(digests),
+        "paratrace:inputs_sha256": json.dumps(digests, allow_nan=False),
     }
     if inputs:
         out["paratrace:scene_sha256"] = digests[str(inputs[0])]

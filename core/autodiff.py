@@ -31,7 +31,7 @@ transformation applied to the tangents: :func:`second_tangents` gives ``(f_uu, f
 
 >>> (uu, uv, vv), = second_tangents(g, [f])
 >>> g.to_text(uu), g.to_text(uv), vv is None
-('-sin(u)', '1', True)
+('(-sin(u))', '1.0', True)
 """
 
 from __future__ import annotations

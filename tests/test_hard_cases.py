@@ -518,14 +518,14 @@ def test_camera_inside_a_closed_sphere_sees_the_inside_everywhere():
     outside = rendered(prepare(scene(s, Camera((0.0, -5.0, 0.0), (0, 0, 0), (0, 0, 1), 30.0),
                                      color=RED, back_color=BLUE)))
     out_front, out_back = colours(outside)
-    assert out_back.sum() > 400 and out_front.sum() == 0
+    assert out_front.sum() > 400 and out_back.sum() == 0     # the sample faces outward
     prep = prepare(scene(s, Camera((0.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0, 0, 1), 90.0),
                          color=RED, back_color=BLUE))
     img = rendered(prep)
     assert np.all(img.surface_index == 0)
     np.testing.assert_allclose(img.depth, 1.0, atol=1e-9)
-    front, _ = colours(img)
-    assert np.all(front)
+    _, back = colours(img)
+    assert np.all(back)
     verified(prep)
     cam = Camera((0.2, -0.3, 0.1), (0.0, 0.0, 1.0), (0, 1, 0), 100.0)
     off = with_camera(prep, cam)

@@ -377,17 +377,19 @@ def test_vtk_boy_z_derivatives_ignore_zscale():
 class SampleInVtk:
     """A sample surface that is a VTK class's parametrisation.
 
-    ``axes[k]`` is the VTK coordinate that equals our k-th; ``settings`` maps the sample's
-    parameter values to VTK's.
+    ``axes[k]`` is the VTK coordinate that equals our k-th, times ``signs[k]``; ``settings``
+    maps the sample's parameter values to VTK's.
     """
 
     cls: str
     axes: tuple[int, int, int] = (0, 1, 2)
     settings: Callable[[dict[str, float]], dict[str, float]] = lambda p: {}
+    signs: tuple[int, int, int] = (1, 1, 1)
 
 
 SAMPLES_IN_VTK: dict[str, SampleInVtk] = {
-    "sphere": SampleInVtk("Ellipsoid"),  # unit radii
+    # unit radii; y mirrored: VTK's s_u x s_v points into the sphere, the sample's outward
+    "sphere": SampleInVtk("Ellipsoid", signs=(1, -1, 1)),
     "dini": SampleInVtk("Dini", settings=lambda p: {"A": p["a"], "B": p["b"]}),
     "torus": SampleInVtk("Torus", (1, 0, 2),  # VTK swaps x and y
                          lambda p: {"RingRadius": p["R"], "CrossSectionRadius": p["r"]}),
@@ -407,6 +409,8 @@ def test_sample_surface_matches_vtk(name):
     vpts, vder = vtk_evaluate(vtk_function(spec.cls, spec.settings(values)), points)
     ax = list(spec.axes)
     vpts, vder = vpts[:, ax], vder[:, ax + [3 + a for a in ax]]
+    sign = np.array(spec.signs, dtype=np.float64)
+    vpts, vder = vpts * sign, vder * np.tile(sign, 2)
     scale_s = max(1.0, float(np.max(np.abs(vpts))))
     scale_d = max(1.0, float(np.max(np.abs(vder))))
     bad = (mismatches(points, pts, vpts, VTK_RTOL * scale_s, "xyz", "VTK")
