@@ -231,7 +231,7 @@ class Model:
         level = self.level if level is None else level
         boxed = sum(int(np.count_nonzero(t.boxed()[t.level == level]))
                     for t in self.prep.trees)
-        return f"enclosures ({boxed} axis boxes, tighter)" if boxed else "parallelepipeds"
+        return f"enclosures ({boxed} boxes)" if boxed else "parallelepipeds"
 
     def _rebuild(self, what: str = "tree") -> None:
         """Build the trees again (options or parameters changed) and redraw everything."""

@@ -26,7 +26,7 @@ def test_example_notebook_shows_the_application(tmp_path):
     assert shown and '<iframe src="http://127.0.0.1:' in shown[0]["data"]["text/html"]
     assert _text(code[1]).split() == ["200", "True"]
     lines = _text(code[2]).splitlines()
-    assert re.search(r"\d+ (parallelepipeds|enclosures \(\d+ axis boxes, tighter\)), level 6",
+    assert re.search(r"\d+ (parallelepipeds|enclosures \(\d+ boxes\)), level 6",
                      lines[0]), lines[0]
     assert lines[1].startswith("preview 40x30")           # progressive: the low pass first
     assert lines[2].startswith("ray traced 120x90") and lines[2].endswith("| no error")
