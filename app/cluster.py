@@ -243,11 +243,12 @@ def rays_task(data: SceneData, tree_options, trace_options, width, height, rows,
               fast=True, tree_cache=True):
     """The tracer's (if ``fast``) and the reference's hits of the primary rays of rows
     ``rows = (start, stop)`` (:func:`core.verify.primary`)."""
-    from ..core.verify import fast_hits, primary, reference_hits
+    from ..core.verify import fast_hits_in_bands, primary, reference_hits
 
     prep = prepared(data, tree_options, trace_options, tree_cache)
     origin, d = primary(prep, width, height, rows)
-    return (fast_hits(prep, origin, d) if fast else None), reference_hits(prep, origin, d)
+    return ((fast_hits_in_bands(prep, origin, d, width, rows) if fast else None),
+            reference_hits(prep, origin, d))
 
 
 def setting_task(data: SceneData, knob, value, tree_options, trace_options, camera, ref,
@@ -419,8 +420,12 @@ class Cluster:
         computed in bands of rows on the cluster and joined in order."""
         from ..core.verify import Fast, Reference
 
-        rows = max(1, math.ceil(height / (TASKS_PER_WORKER * self.workers)))
-        spans = [(a, min(height, a + rows)) for a in range(0, height, rows)]
+        # whole render bands per task, so that the tracer sees the batches of rays it sees
+        # in one process (core.verify.fast_hits_in_bands)
+        todo = bands(height)
+        per = max(1, math.ceil(len(todo) / (TASKS_PER_WORKER * self.workers)))
+        spans = [(todo[k][0], todo[min(len(todo), k + per) - 1][1])
+                 for k in range(0, len(todo), per)]
         parts: list = [None] * len(spans)
 
         def done(k, result):

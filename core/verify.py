@@ -33,7 +33,7 @@ import numpy as np
 
 from .camera import primary_rays
 from .reference import HIT, MISS, UNDECIDED, ReferenceOptions, reference_trace
-from .render import nearest
+from .render import bands, nearest
 from .scene import SceneError
 
 #: A depth counts as right within this share of the scene's size (beyond the certified
@@ -116,6 +116,21 @@ def fast_hits(prep, origin, dirs) -> Fast:
     return Fast(t, normal, which, counts, time.perf_counter() - start)
 
 
+def fast_hits_in_bands(prep, origin, dirs, width: int, rows: tuple[int, int]) -> Fast:
+    """:func:`fast_hits` of the primary rays ``dirs`` of image rows ``rows = (start, stop)``,
+    traced in the image's render bands (:func:`core.render.bands`): the same batches of rays
+    whichever rows a process is given, so that the tracer's counters (which depend on how
+    rays are grouped into tiles) are the same here and on a cluster. ``rows`` starts and
+    ends on band boundaries (or at the image's last row)."""
+    start, stop = rows
+    parts = []
+    for a, b in bands(stop):
+        a, b = max(a, start), min(b, stop)
+        if a < b:
+            parts.append(fast_hits(prep, origin, dirs[(a - start) * width:(b - start) * width]))
+    return Fast.join(parts)
+
+
 def judge(prep, fast: Fast, ref: Reference, width: int) -> dict:
     """Missed hits, false hits, wrong depths and the largest errors of ``fast`` against
     ``ref`` (see the module docstring); ``pixels`` lists up to 20 failing pixels."""
@@ -182,7 +197,7 @@ def verify(prep, width: int, height: int, reference_options: ReferenceOptions | 
         When the camera's rays are not finite (a camera beyond the range of doubles).
     """
     origin, d = primary(prep, width, height)
-    fast = fast_hits(prep, origin, d)
+    fast = fast_hits_in_bands(prep, origin, d, width, (0, height))
     ref = reference_hits(prep, origin, d, reference_options, progress)
     return report(prep, fast, ref, width, height)
 
