@@ -311,7 +311,8 @@ def _reduce(recs, children, level, dirs, bounds, box_if_tighter, out):
     d·B for B the hull of the axis boxes around its leaves' enclosures (refitted bottom-up
     like a bounding volume hierarchy) — the latter keeps the large upper parts tight, where
     projected parallelepipeds grow. The nodes of one level (contiguous, breadth first) are
-    reduced in parallel, the deepest level first.
+    reduced in parallel, the deepest level first. With ``box_if_tighter``, every node then
+    keeps the tighter of its reduced slabs and its axis box (:func:`_box_is_tighter`).
     """
     n = recs.shape[0]
     out[:, :, :] = bounds
@@ -322,12 +323,23 @@ def _reduce(recs, children, level, dirs, bounds, box_if_tighter, out):
         while start > 0 and level[start - 1] == level[end - 1]:
             start -= 1
         for i in prange(start, end):
-            _reduce_node(recs, children, dirs, out, hull_box, box_if_tighter, i)
+            _reduce_node(recs, children, dirs, out, hull_box, i)
         end = start
+    if box_if_tighter:
+        # after the whole reduction, so that every parent was cut by its children's
+        # parallelepipeds and boxes both: the tighter of the two is the node's (and the
+        # traversal's)
+        for i in prange(n):
+            if not (int(recs[i, enc.FLAGS]) & enc.FLAG_EMPTY) and \
+                    _box_is_tighter(dirs[i], out[i], hull_box[i]):
+                for j in range(3):
+                    for k in range(3):
+                        dirs[i, j, k] = 1.0 if j == k else 0.0
+                    out[i, j, 0], out[i, j, 1] = hull_box[i, j, 0], hull_box[i, j, 1]
 
 
 @numba.njit(**_JIT)
-def _reduce_node(recs, children, dirs, out, hull_box, box_if_tighter, i):
+def _reduce_node(recs, children, dirs, out, hull_box, i):
     """Reduce node i from its children (see :func:`_reduce`) and set its axis box."""
     inv_t = np.empty((3, 3))
     empty = int(recs[i, enc.FLAGS]) & enc.FLAG_EMPTY
@@ -360,12 +372,6 @@ def _reduce_node(recs, children, dirs, out, hull_box, box_if_tighter, i):
             lo, hi = iintersect(hull_box[i, j, 0], hull_box[i, j, 1], h_lo, h_hi)
             if lo <= hi:
                 hull_box[i, j, 0], hull_box[i, j, 1] = lo, hi
-    # the tighter of the two enclosures is the node's (and the traversal's)
-    if box_if_tighter and not empty and _box_is_tighter(dirs[i], out[i], hull_box[i]):
-        for j in range(3):
-            for k in range(3):
-                dirs[i, j, k] = 1.0 if j == k else 0.0
-            out[i, j, 0], out[i, j, 1] = hull_box[i, j, 0], hull_box[i, j, 1]
 
 
 @numba.njit(**_JIT)

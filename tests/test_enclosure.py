@@ -270,8 +270,9 @@ def _surface(name):
 
 
 @functools.cache
-def _tree(name, kind, reduce):
-    return build_tree(_surface(name), TreeOptions(enclosure=kind, reduce=reduce))
+def _tree(name, kind, reduce, box_if_tighter=True):
+    return build_tree(_surface(name), TreeOptions(enclosure=kind, reduce=reduce,
+                                                  box_if_tighter=box_if_tighter))
 
 
 def _label(kind, reduce):
@@ -321,7 +322,8 @@ def test_checker_finds_points_outside_a_slightly_shrunk_enclosure():
 @pytest.mark.parametrize("name", SAMPLES)
 @pytest.mark.parametrize("kind", KINDS)
 def test_reduction_never_widens_a_parent(name, kind):
-    reduced, plain = _tree(name, kind, True), _tree(name, kind, False)
+    # the reduction alone (nodes keep their parallelepipeds: box_if_tighter off)
+    reduced, plain = _tree(name, kind, True, False), _tree(name, kind, False)
     # the subdivision and the normals do not depend on the reduction
     assert np.array_equal(reduced.domain, plain.domain)
     assert np.array_equal(reduced.directions, plain.directions)
@@ -337,6 +339,22 @@ def test_reduction_never_widens_a_parent(name, kind):
     # and the leaves are not reduced at all
     leaf = reduced.is_leaf()
     np.testing.assert_array_equal(reduced.slabs[leaf], plain.slabs[leaf])
+
+
+@pytest.mark.parametrize("name", SAMPLES)
+def test_a_node_keeps_its_box_only_where_it_is_tighter(name):
+    """With ``box_if_tighter`` (the default) a node either keeps its reduced parallelepiped
+    exactly or has the axes as its normals and no larger a volume."""
+    chosen, kept = _tree(name, "parallelepiped", True), _tree(name, "parallelepiped", True, False)
+    assert np.array_equal(chosen.domain, kept.domain)
+    boxed = chosen.boxed()
+    same = ~boxed
+    np.testing.assert_array_equal(chosen.directions[same], kept.directions[same])
+    np.testing.assert_array_equal(chosen.slabs[same], kept.slabs[same])
+    v_box = enc.parallelepiped_volume(chosen.directions[boxed], chosen.slabs[boxed])
+    v_ppd = enc.parallelepiped_volume(kept.directions[boxed], kept.slabs[boxed])
+    finite = np.isfinite(v_ppd)
+    assert (v_box[finite] <= v_ppd[finite]).all()
 
 
 def test_reduction_tightens_inner_nodes_of_the_parallelepiped_tree():
