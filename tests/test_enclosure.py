@@ -450,10 +450,11 @@ def test_random_formulas_enclosures_contain_every_sampled_point(x, y, z, u, v, b
     note = f"x = {x!r}, y = {y!r}, z = {z!r}, u in {u!r}, v in {v!r}"
     check = check_trees(kernels, trees, 24, seed=2)
     assert check.outside == 0, f"{note}: {check.describe()}"
-    # the reduction never widens
-    red = trees[_label("parallelepiped", True)].slabs
+    # the reduction never widens (a node that kept its axis box has other normals)
+    reduced = trees[_label("parallelepiped", True)]
+    red = reduced.slabs
     ok = ((red[..., 0] >= plain.slabs[..., 0]) & (red[..., 1] <= plain.slabs[..., 1])) \
-        | np.isnan(plain.slabs[..., 0])
+        | np.isnan(plain.slabs[..., 0]) | reduced.boxed()[:, None]
     assert ok.all(), f"{note}: reduced slab wider at node {np.argwhere(~ok)[0].tolist()}"
     # single parts over random sub-boxes
     parts = {kind: [] for kind in KINDS}
