@@ -257,10 +257,17 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
         t += dt
         steps += 1
     out[T], out[U], out[V] = t, u, v
-    out[NX] = a1 * b2 - a2 * b1
-    out[NY] = a2 * b0 - a0 * b2
-    out[NZ] = a0 * b1 - a1 * b0
+    _put_normal(q, out, NX)
     return converged, steps
+
+
+@numba.njit(inline="always", **_HOT)
+def _put_normal(q, out, at):
+    """``out[at:at + 3] = s_u × s_v`` from the point kernel's ``q = point(u, v, p)``
+    (x, x_u, x_v, y, y_u, y_v, z, z_u, z_v)."""
+    out[at] = q[4] * q[8] - q[7] * q[5]
+    out[at + 1] = q[7] * q[2] - q[1] * q[8]
+    out[at + 2] = q[1] * q[5] - q[4] * q[2]
 
 
 @numba.njit(**_HOT)
@@ -519,22 +526,20 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
                 return best_t
     else:
         counts[FAILURES] += 1
-    if retry_depth == 0:
-        if not (inside and regular_bounds(tangents[k, 0], tangents[k, 1], tangents[k, 2],
-                                          tangents[k, 3], tangents[k, 4], tangents[k, 5],
-                                          tangents[k, 6], tangents[k, 7], tangents[k, 8],
-                                          tangents[k, 9], tangents[k, 10], tangents[k, 11],
-                                          d0, d1, d2)):
+    # 1. the root found lies in the leaf and is its only one (stored S_u, S_v)
+    alone = inside and regular_bounds(tangents[k, 0], tangents[k, 1], tangents[k, 2],
+                                      tangents[k, 3], tangents[k, 4], tangents[k, 5],
+                                      tangents[k, 6], tangents[k, 7], tangents[k, 8],
+                                      tangents[k, 9], tangents[k, 10], tangents[k, 11],
+                                      d0, d1, d2)
+    if retry_depth == 0:                  # no further proofs: an unproven leaf stays open
+        if not alone:
             _unsettle(counts, best, u_lo, u_hi, v_lo, v_hi)
         return best_t
     # A nearer root in this leaf would be missed (a grazing ray can meet a leaf twice, or
     # Newton can fail beside a root): rule it out, cheapest proof first, else search the
     # leaf for it. Roots outside the leaf belong to leaves the traversal still visits.
-    # 1. the root found lies in the leaf and is its only one (stored S_u, S_v)
-    if inside and regular_bounds(tangents[k, 0], tangents[k, 1], tangents[k, 2],
-                                 tangents[k, 3], tangents[k, 4], tangents[k, 5],
-                                 tangents[k, 6], tangents[k, 7], tangents[k, 8],
-                                 tangents[k, 9], tangents[k, 10], tangents[k, 11], d0, d1, d2):
+    if alone:
         return best_t
     # 2. the leaf holds no point of the ray before the new best hit
     if nearer and leaf_entry(centre, tangents, k, u0, v0, u_lo, u_hi, v_lo, v_hi, o0, o1, o2,
@@ -1077,6 +1082,7 @@ def _settle(kernels, p, o, d, lo, hi, hits, counts, loose):
     opts = ReferenceOptions(max_boxes=SETTLE_BOXES)
     out = np.empty((len(rows), _REF_FIELDS + 3))
     heap = int(min(opts.heap_size, 2 * opts.max_boxes + 2))
+    # a certified search costs about as much as 64 traced rays: a thread from 64 rows on
     _interruptible(_settle_rays, len(rows) * 64, kernels.point, kernels.interval, p,
                    rows.astype(np.int64), o, d, np.ascontiguousarray(lo[rows]),
                    np.ascontiguousarray(np.maximum(top, lo[rows])), loose,
@@ -1121,10 +1127,8 @@ def _settle_rays(point, interval, p, rows, origins, directions, tmin, tmax, loos
                            tmax[j], max_boxes, min_width, inflate, steps, contraction, heap,
                            out[j])
             if out[j, ref.OUT_STATUS] == ref.HIT:
-                q = point(out[j, ref.OUT_U], out[j, ref.OUT_V], p)
-                out[j, _REF_FIELDS] = q[4] * q[8] - q[7] * q[5]
-                out[j, _REF_FIELDS + 1] = q[7] * q[2] - q[1] * q[8]
-                out[j, _REF_FIELDS + 2] = q[1] * q[5] - q[4] * q[2]
+                _put_normal(point(out[j, ref.OUT_U], out[j, ref.OUT_V], p), out[j],
+                            _REF_FIELDS)
 
 
 #: Fewer rays than this are traced in the calling thread (they take milliseconds).
