@@ -1149,9 +1149,11 @@ def _interruptible(kernel, n, *args):
         kernel(*args, abort)
         return
     failed = []
+    threads = numba.get_num_threads()      # numba's thread count is per calling thread
 
     def work():
         try:
+            numba.set_num_threads(threads)
             kernel(*args, abort)
         except BaseException as err:   # re-raised in the calling thread
             failed.append(err)

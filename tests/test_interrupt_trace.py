@@ -74,3 +74,23 @@ def test_ctrl_c_during_a_trace_raises_within_a_fraction_of_the_trace():
     finally:
         timer.cancel()
     assert stopped < 0.6 * full, (stopped, full)
+
+
+@numba.njit(nogil=True)
+def _threads(out, abort):
+    out[0] = numba.get_num_threads()
+
+
+def test_the_worker_thread_keeps_the_callers_thread_count():
+    """numba's thread count is per thread: a trace run in the worker thread uses the count
+    its caller set (benchmarks/trace.py's 1-thread runs, ``NUMBA_NUM_THREADS``)."""
+    out = np.zeros(1)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        _interruptible(_threads, INTERRUPTIBLE_RAYS, out)
+        assert out[0] == 1
+    finally:
+        numba.set_num_threads(before)
+    _interruptible(_threads, INTERRUPTIBLE_RAYS, out)
+    assert out[0] == before
