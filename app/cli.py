@@ -216,7 +216,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a scene or surface file or a sample name (default: the goblet)")
     g.add_argument("--screenshot", metavar="OUT.png", help="save the window and exit")
     g.add_argument("--level", type=_count, metavar="N", help="tree level shown at first")
-    g.add_argument("--size", type=_size, metavar="WxH", help="size of the full render pass")
+    g.add_argument("--size", type=_size, metavar="WxH", help="size of the full render pass "
+                   "(default: one ray per pixel of the traced panel)")
+    add_view_options(g)
     add_tree_options(g)
     add_trace_options(g)
     g.set_defaults(run=cmd_gui)
@@ -376,10 +378,60 @@ def cmd_gui(args) -> int:
         if not os.environ.get("DISPLAY"):
             # without a display VTK tries X, warns, then falls back to Mesa's EGL: go there
             os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    from .gui import run
+    from dataclasses import replace
 
-    return run(args.scene, screenshot=args.screenshot, level=args.level, size=args.size,
-               **tree_options(args).as_dict(), **trace_options(args).as_dict())
+    from .gui import WINDOW_SIZE, run
+
+    tree = tree_options(args)
+    if args.axis_boxes:
+        tree = replace(tree, enclosure="box")
+    view = {"colour_by": args.colour, "heat_quantity": args.heatmap, "cover": args.cover,
+            "show_boxes": args.show_boxes, "show_parallelograms": args.parallelograms,
+            "color_by": args.color_by}
+    return run(args.scene, screenshot=args.screenshot, window_size=args.window or WINDOW_SIZE,
+               level=args.level, size=args.size, **tree.as_dict(),
+               **trace_options(args).as_dict(), **view)
+
+
+#: Sides of a GUI window that ``--window`` accepts (its texts fit from 1200x500 up).
+GUI_WINDOW_MIN = (320, 200)
+
+
+def _window(text: str) -> tuple[int, int]:
+    w, h = _size(text)
+    if w < GUI_WINDOW_MIN[0] or h < GUI_WINDOW_MIN[1]:
+        raise argparse.ArgumentTypeError(f"expected a window of at least "
+                                         f"{GUI_WINDOW_MIN[0]}x{GUI_WINDOW_MIN[1]}, got "
+                                         f"'{text}'")
+    return w, h
+
+
+def add_view_options(p: argparse.ArgumentParser) -> None:
+    """What ``paratrace gui`` shows at first (:class:`app.model.ViewOptions`): every view
+    mode of the window's controls, for a screenshot too."""
+    g = p.add_argument_group("view (what the window shows at first; all are controls too)")
+    g.add_argument("--window", type=_window, metavar="WxH",
+                   help="the window's size in pixels (default 1500x600; texts fit from "
+                   "1200x500 up)")
+    g.add_argument("--color-by", choices=COLOR_MODES, metavar="MODE",
+                   help="colour the traced surfaces by MODE instead of their scene's color_by: "
+                   f"{', '.join(COLOR_MODES)}")
+    # the choices of app.model.ENCLOSURE_COLOURS and HEAT_QUANTITIES (not imported: that
+    # would load pyvista for every command; tests/gui/test_cli_view.py checks they agree)
+    g.add_argument("--colour", choices=("level", "tightness"), default="level",
+                   help="colour the enclosures by tree level (default) or by tightness, "
+                   "axis box volume over enclosure volume")
+    g.add_argument("--heatmap", choices=("iterations", "nodes"), default="iterations",
+                   help="the heatmap counts Newton iterations (default) or tree nodes visited "
+                   "per pixel")
+    g.add_argument("--cover", action="store_true",
+                   help="also show the leaves above the level, so the boxes cover the surface")
+    g.add_argument("--axis-boxes", action="store_true",
+                   help="axis-aligned boxes instead of parallelepipeds (as --enclosure box)")
+    g.add_argument("--parallelograms", action="store_true",
+                   help="the leaves' parallelograms (Fig. 7) instead of the surface preview")
+    g.add_argument("--no-enclosures", dest="show_boxes", action="store_false",
+                   help="hide the enclosures")
 
 
 def add_trace_options(p: argparse.ArgumentParser) -> None:

@@ -6,14 +6,18 @@ Three linked views share one camera:
 
 (a) the surface as a tessellated preview (orientation only) with the enclosures of the chosen
     tree level, translucent, coloured by level or by tightness (axis box volume over
-    parallelepiped volume), and optionally the leaves' parallelograms (Fig. 7);
-(b) the ray-traced image from (a)'s camera;
+    parallelepiped volume) with a legend, and optionally the leaves' parallelograms (Fig. 7);
+(b) the ray-traced image from (a)'s camera, one ray per pixel of the panel, its surfaces
+    coloured as the scene says or by a mode of :mod:`core.coloring` (uv, normal, curvature,
+    area, iterations, nodes), with a colour bar where the mode maps a number;
 (c) the Newton iterations per pixel (or the tree nodes visited), with a colour bar.
 
-Moving the camera in (a) traces again: a low-resolution pass first, then the full one. The
-strip below holds the controls and a status line. Clicking a box in (a) shows that part's
-construction (Figs. 2–5), clicking a pixel in (b) or (c) shows its ray's way through the tree
-and the Newton path. Bad formulas and parameters are reported in the window, never raised.
+Moving the camera in (a) traces again: a low-resolution pass while dragging and at once when
+the camera stops, then the full one at the panel's resolution. The strip below holds the
+controls and a status line; a caption too long for its place is cut short with "…".
+Clicking a box in (a) shows that part's construction (Figs. 2–5), clicking a pixel in (b) or
+(c) shows its ray's way through the tree and the Newton path. Bad formulas and parameters
+are reported in the window, never raised.
 
 Keys: ``z`` zooms view (a) to the selection, ``Escape`` clears it; pyvista's own keys stay
 (``r`` resets the camera, ``q`` quits). A click is a press and release within two pixels.
@@ -71,12 +75,12 @@ class App(Model):
     """
 
     def __init__(self, scene_name, window_size=WINDOW_SIZE, level=None, off_screen=True,
-                 tree_options=None, trace_options=None, size=None):
+                 tree_options=None, trace_options=None, size=None, view=None):
         self.interactive = False
         self.drag_interval = DRAG_INTERVAL
         self.plotter = None
         super().__init__(scene_name, level=level, tree_options=tree_options,
-                         trace_options=trace_options, size=size)
+                         trace_options=trace_options, size=size, view=view)
         self.plotter = pv.Plotter(shape=(2, 3), row_weights=[3, 1],
                                   groups=[(1, np.s_[:])], window_size=list(window_size),
                                   off_screen=off_screen, border=False,
@@ -91,6 +95,7 @@ class App(Model):
         self.events = WindowEvents(self)
         self.panels.show_level()
         self.panels.show_surfaces()
+        self.panels.show_parallelograms()
         self.refresh(progressive=False)
 
     # -- what the model asks of the window --------------------------------------------
@@ -100,6 +105,9 @@ class App(Model):
 
     def view_aspect(self) -> float:
         return self.panels.view_aspect()
+
+    def panel_pixels(self) -> tuple[int, int]:
+        return self.panels.image_pixels(self.view_aspect())
 
     # -- what the window draws of the model -------------------------------------------
 
@@ -116,6 +124,10 @@ class App(Model):
             c.set_state("enclosure", value == "box")
         elif name == "reduce":
             c.set_state("reduce", value)
+        elif name == "colour_by":
+            c.set_state("tightness", value == "tightness")
+        elif name == "color_by" and "color_by" in c.widgets:
+            c.set_choice("color_by", value)
         elif name.startswith("param:"):
             _, k, pname = name.split(":", 2)
             key = name if len(self.scene.surfaces) > 1 else f"param:{pname}"
@@ -126,7 +138,7 @@ class App(Model):
         choices = self.surface_choices()
         if self.scene_name in choices:
             self.controls.set_value("surface", choices.index(self.scene_name),
-                                    f"surface: {self.scene_name}")
+                                    f"surface: {self.choice_title(self.scene_name)}")
         gui_controls.param_sliders(self)
         set_view_camera(self.panels.view.camera, self.prep.camera)
         self.panels.view.reset_camera_clipping_range()
@@ -165,6 +177,14 @@ class App(Model):
         self.events.cancel()
 
     # -- the window's own actions ------------------------------------------------------
+
+    def relayout(self) -> None:
+        """After the window changed size: controls, captions and colour bars fitted anew."""
+        self.controls.relayout()
+        self.panels.recaption()
+        self.panels.show_level()
+        if self.image is not None:
+            self.panels.show_image(self.image)
 
     def pick_at(self, x: int, y: int) -> bool:
         """A click at display position (x, y): a box in view (a), a pixel in (b) or (c)."""
@@ -229,8 +249,10 @@ def _check_target(path):
 def build_app(scene: str | None = None, window_size=WINDOW_SIZE, level: int | None = None,
               off_screen: bool = True, **options) -> App:
     """The application for ``scene`` (a scene or surface file, or a sample's name; default
-    the goblet), drawn once. ``options``: any field of :class:`core.config.TreeOptions` or
-    :class:`core.config.TraceOptions`, and ``size=(W, H)`` of the full render pass.
+    the goblet), drawn once. ``options``: any field of :class:`core.config.TreeOptions`,
+    :class:`core.config.TraceOptions` or :class:`app.model.ViewOptions` (what the views show
+    at first: ``colour_by="tightness"``, ``cover=True``, ``color_by="normal"``, ...), and
+    ``size=(W, H)`` of the full render pass (default: the traced panel's pixels).
 
     Raises :class:`core.scene.SceneError` or :class:`core.expr.FormulaError` for bad input.
 
@@ -240,15 +262,17 @@ def build_app(scene: str | None = None, window_size=WINDOW_SIZE, level: int | No
     >>> app.image.rgb.shape                                               # doctest: +SKIP
     (30, 40, 3)
     """
-    tree, trace, size = split_options(options)
+    tree, trace, size, view = split_options(options)
     return App(scene or DEFAULT_SCENE, window_size=window_size, level=level,
-               off_screen=off_screen, tree_options=tree, trace_options=trace, size=size)
+               off_screen=off_screen, tree_options=tree, trace_options=trace, size=size,
+               view=view)
 
 
 def run(scene: str | None, screenshot: str | None = None, window_size=WINDOW_SIZE,
         level: int | None = None, **options) -> int:
     """``paratrace gui [SCENE] [--screenshot OUT.png]``: open the window (or, with
-    ``screenshot``, draw it off-screen once, save it and return). Returns 0.
+    ``screenshot``, draw it off-screen once, save it and return). ``options`` as
+    :func:`build_app`'s. Returns 0.
 
     Raises :class:`core.scene.SceneError` / :class:`core.expr.FormulaError` for a bad scene
     or option, :class:`OSError` for a screenshot that cannot be written.

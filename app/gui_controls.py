@@ -6,7 +6,9 @@ Thin helpers over pyvista's widgets (ECOSYSTEM.md (a), "Widgets") that fix their
 - a slider's value is a float: integer and choice sliders snap to whole numbers and say the
   choice in their title;
 - a logarithmic slider (the subdivision tolerance) shows the real value in its title;
-- positions are fractions of the strip, so the layout scales with the window.
+- positions are fractions of the strip, so the layout scales with the window;
+- a title longer than its slider (a file's path, a long name) is cut short with "…"
+  (:func:`app.gui_text.elide`), so that it never runs into its neighbours' titles.
 
 Every widget is kept under a name in :attr:`Controls.widgets`; tests drive them as a user
 does, through VTK events (``rep.SetValue(x); widget.InvokeEvent("EndInteractionEvent")``,
@@ -16,6 +18,15 @@ does, through VTK events (``rep.SetValue(x); widget.InvokeEvent("EndInteractionE
 from __future__ import annotations
 
 import math
+
+from vtkmodules.vtkRenderingCore import vtkTextProperty
+
+from .gui_text import elide, text_scale
+
+#: Font size of the sliders' titles and values at the design size (app.gui_text): VTK sizes
+#: them as a share of the strip's height (``SetTitleHeight``), so every slider's text has
+#: this size and a longer slider has room for a longer title.
+TITLE_FONT = 16.0
 
 #: Colours of the controls (on the light strip).
 INK = (0.15, 0.15, 0.2)
@@ -43,13 +54,50 @@ class Controls:
         self.labels: dict[str, object] = {}
         self._boxes: dict[str, tuple[float, float]] = {}
         self._last: dict[str, int] = {}  # the whole number an integer slider last reported
+        self.titles: dict[str, str] = {}   # each slider's whole title (before eliding)
+        self._options: dict[str, list] = {}  # the choices of a choice slider
         self._muted = False
 
     # -- helpers ----------------------------------------------------------------------
 
     def _scale(self) -> float:
-        """Text size relative to the design height of 600 pixels."""
-        return max(0.3, self.plotter.window_size[1] / 600.0)
+        """Text size relative to the design size (:func:`app.gui_text.text_scale`)."""
+        return text_scale(self.plotter.window_size)
+
+    def title(self, name, text) -> None:
+        """Set slider ``name``'s title, cut short with "…" where it is wider than the
+        slider."""
+        self.titles[name] = text
+        rep = self.widgets[name].GetRepresentation()
+        rep.SetTitleText(self._fit(rep, text))
+
+    def _length(self, rep) -> float:
+        """Length in pixels of slider ``rep``."""
+        win_w, win_h = self.plotter.window_size
+        vp = self.plotter.renderers[self.plotter.renderers.loc_to_index(self.subplot)] \
+            .GetViewport()
+        p1, p2 = rep.GetPoint1Coordinate().GetValue(), rep.GetPoint2Coordinate().GetValue()
+        return max(1.0, math.hypot((p2[0] - p1[0]) * (vp[2] - vp[0]) * win_w,
+                                   (p2[1] - p1[1]) * (vp[3] - vp[1]) * win_h))
+
+    def _strip_height(self) -> float:
+        vp = self.plotter.renderers[self.plotter.renderers.loc_to_index(self.subplot)] \
+            .GetViewport()
+        return max(1.0, (vp[3] - vp[1]) * self.plotter.window_size[1])
+
+    def _text_height(self, rep) -> None:
+        """Title and value of slider ``rep`` at TITLE_FONT (scaled to the window)."""
+        share = TITLE_FONT * self._scale() / self._strip_height()
+        rep.SetTitleHeight(share)
+        rep.SetLabelHeight(share)
+
+    def _fit(self, rep, text) -> str:
+        """``text`` elided to the length of slider ``rep`` at the font size VTK will draw
+        its title in."""
+        prop = vtkTextProperty()
+        prop.ShallowCopy(rep.GetTitleProperty())
+        prop.SetFontSize(max(1, int(math.ceil(rep.GetTitleHeight() * self._strip_height()))))
+        return elide(text, self._length(rep), prop)
 
     def _guard(self, callback):
         """Ignore calls while muted (creation, programmatic updates); report exceptions."""
@@ -62,9 +110,8 @@ class Controls:
                 self.on_error(err)
         return call
 
-    def _style(self, rep, title_height: float) -> None:
-        rep.SetTitleHeight(title_height)
-        rep.SetLabelHeight(title_height)
+    def _style(self, rep) -> None:
+        self._text_height(rep)
         for prop in (rep.GetTitleProperty(), rep.GetLabelProperty()):
             prop.SetColor(*INK)
             prop.SetBold(False)
@@ -83,16 +130,18 @@ class Controls:
             widget = self.plotter.add_slider_widget(
                 self._guard(callback), rng, value=value, title=title, pointa=(x0, y),
                 pointb=(x1, y), style="modern", interaction_event=interaction_event,
-                fmt=fmt, title_height=0.12)
+                fmt=fmt)
         finally:
             self._muted = False
         rep = widget.GetRepresentation()
-        self._style(rep, 0.12)
+        self._style(rep)
         rep.SetSliderLength(0.035)
         rep.SetSliderWidth(0.05)
         rep.SetTubeWidth(0.012)
         rep.SetEndCapLength(0.0)
         self.widgets[name] = widget
+        if title:
+            self.title(name, title)
         return widget
 
     # -- slider kinds -----------------------------------------------------------------
@@ -125,7 +174,7 @@ class Controls:
             return f"{title} {10 ** x:.{digits}g}"
 
         def on_value(x, widget):
-            widget.GetRepresentation().SetTitleText(show(x))
+            self.title(name, show(x))
             callback(float(f"{10 ** x:.{digits}g}"))
 
         w = self._add(name, lambda x: None, (lo, hi), math.log10(value), show(math.log10(value)),
@@ -134,19 +183,19 @@ class Controls:
         self._rebind(w, on_value, "end")
         return w
 
-    def choice(self, name, callback, options, value, title, box):
-        """A slider over a list of strings; the title names the choice; ``callback(str)``
-        on release."""
+    def choice(self, name, callback, options, value, title, box, label=str):
+        """A slider over a list of strings; the title names the choice (``label(choice)``);
+        ``callback(str)`` on release."""
         options = list(options)
+        self._options[name] = (options, label)
 
         def show(k):
-            return f"{title}: {options[k]}"
+            return f"{title}: {label(options[k])}"
 
         def on_value(x, widget):
             k = min(len(options) - 1, max(0, int(round(x))))
-            rep = widget.GetRepresentation()
-            rep.SetValue(k)
-            rep.SetTitleText(show(k))
+            widget.GetRepresentation().SetValue(k)
+            self.title(name, show(k))
             callback(options[k])
 
         k = options.index(value)
@@ -180,7 +229,15 @@ class Controls:
         if name in self._last:
             self._last[name] = int(round(value))
         if title is not None:
-            rep.SetTitleText(title)
+            self.title(name, title)
+
+    def set_choice(self, name, choice, title=None) -> None:
+        """Move a choice slider to ``choice`` without calling back; its title says
+        ``title: choice`` (the title's head kept)."""
+        head = self.titles.get(name, "").split(":", 1)[0]
+        options, label = self._options[name]
+        self.set_value(name, options.index(choice),
+                       title if title is not None else f"{head}: {label(choice)}")
 
     # -- check boxes ------------------------------------------------------------------
 
@@ -199,7 +256,7 @@ class Controls:
         win_w = pl.window_size[0]
         dx = 1.45 * size / max(1.0, (vp[2] - vp[0]) * win_w)
         text = pl.add_text(label, position=(box[0] + dx, box[1] - 0.08), viewport=True,
-                           font_size=max(4, int(round(9 * self._scale()))), color=INK,
+                           font_size=self._label_font(), color=INK,
                            name=f"label:{name}", render=False)
         self.widgets[name] = widget
         self.labels[name] = text
@@ -218,9 +275,20 @@ class Controls:
 
     def relayout(self) -> None:
         """Put the check boxes back in place after the window changed size (sliders and
-        labels are placed in fractions and follow by themselves)."""
+        labels are placed in fractions and follow by themselves) and fit the titles and
+        labels to the new size."""
         for name, box in self._boxes.items():
             self.widgets[name].GetRepresentation().PlaceWidget(self._button_bounds(box))
+            label = self.labels.get(name)
+            if label is not None:
+                label.prop.font_size = self._label_font()
+        for name, text in self.titles.items():
+            if name in self.widgets:
+                self._text_height(self.widgets[name].GetRepresentation())
+                self.title(name, text)
+
+    def _label_font(self) -> int:
+        return max(4, int(round(9 * self._scale())))
 
     def set_state(self, name, state: bool) -> None:
         """Tick or untick a check box without calling back."""
@@ -237,6 +305,8 @@ class Controls:
             if widget in group:
                 group.remove(widget)
         self._boxes.pop(name, None)
+        self.titles.pop(name, None)
+        self._options.pop(name, None)
         label = self.labels.pop(name, None)
         if label is not None:
             self.plotter.subplot(*self.subplot)
@@ -245,15 +315,25 @@ class Controls:
 
 # -- the app's controls ------------------------------------------------------------------
 
-#: Slider places in the strip: the five fixed sliders, then the surface's parameters.
-FIXED_SLIDERS = 5
-PARAM_SLOTS = 3
+#: Slider places in the strip: the six fixed sliders (level, tolerance, max depth, Newton
+#: iterations, surface, traced colour), then room for at least PARAM_SLOTS of the surface's
+#: parameters; each slider's share of the width (the pickers' titles are the longest).
+FIXED_SLIDERS = 6
+FIXED_WEIGHTS = (1.0, 1.0, 1.0, 1.2, 1.7, 1.7)
+PARAM_SLOTS = 2
+PARAM_WEIGHT = 0.8
 
 
-def slider_row(n: int, y: float = 0.75, left: float = 0.012, right: float = 0.988):
-    """``n`` slider places ``(x0, x1, y)`` side by side across the strip."""
-    step = (right - left) / n
-    return [(left + k * step + 0.012, left + (k + 1) * step - 0.012, y) for k in range(n)]
+def slider_row(n, y: float = 0.75, left: float = 0.012, right: float = 0.988):
+    """Slider places ``(x0, x1, y)`` side by side across the strip: ``n`` alike, or one per
+    weight of the list ``n`` (its share of the width)."""
+    weights = [1.0] * n if isinstance(n, int) else list(n)
+    unit = (right - left) / sum(weights)
+    places, x = [], left
+    for w in weights:
+        places.append((x + 0.012, x + w * unit - 0.012, y))
+        x += w * unit
+    return places
 
 
 def checkbox_row(n: int, y: float = 0.38, left: float = 0.012, right: float = 0.9):
@@ -269,8 +349,8 @@ def surface_choices(app) -> list[str]:
 
 def slots(app) -> list:
     """The strip's slider places (room for at least PARAM_SLOTS parameters)."""
-    n = FIXED_SLIDERS + max(PARAM_SLOTS, sum(1 for _ in app.param_items()))
-    return slider_row(n)
+    n = max(PARAM_SLOTS, sum(1 for _ in app.param_items()))
+    return slider_row(list(FIXED_WEIGHTS) + [PARAM_WEIGHT] * n)
 
 
 def param_sliders(app) -> None:
@@ -294,6 +374,7 @@ def param_sliders(app) -> None:
 def layout(app) -> None:
     """Every control of the strip, wired to the app's ``set_*`` methods."""
     from . import gui
+    from .model import COLOR_BY_CHOICES, color_by_title
 
     c = app.controls
     app.slider_slots = slots(app)
@@ -309,17 +390,19 @@ def layout(app) -> None:
               min(app.trace_options.max_iterations, gui.ITERATIONS_RANGE[1]),
               "Newton iterations", next(b))
     c.choice("surface", app.set_surface, surface_choices(app), app.scene_name, "surface",
-             next(b))
+             next(b), label=app.choice_title)
+    c.choice("color_by", app.set_color_by, COLOR_BY_CHOICES, app.shown_color_by(),
+             "colour", next(b), label=color_by_title)
     param_sliders(app)
     checks = iter(checkbox_row(7))
     c.checkbox("enclosure", lambda on: app.set_enclosure("box" if on else "parallelepiped"),
                app.tree_options.enclosure == "box", "axis boxes", next(checks))
     c.checkbox("reduce", app.set_reduce, app.tree_options.reduce, "reduction", next(checks))
     c.checkbox("tightness", lambda on: app.set_colour_by("tightness" if on else "level"),
-               False, "colour: tightness", next(checks))
-    c.checkbox("cover", app.set_cover, False, "leaves above", next(checks))
-    c.checkbox("boxes", app.set_show_boxes, True, "enclosures", next(checks))
-    c.checkbox("parallelograms", app.set_show_parallelograms, False, "parallelograms",
-               next(checks))
+               app.colour_by == "tightness", "colour: tightness", next(checks))
+    c.checkbox("cover", app.set_cover, app.cover, "leaves above", next(checks))
+    c.checkbox("boxes", app.set_show_boxes, app.show_boxes, "enclosures", next(checks))
+    c.checkbox("parallelograms", app.set_show_parallelograms, app.show_parallelograms,
+               "parallelograms", next(checks))
     c.checkbox("nodes", lambda on: app.set_heat_quantity("nodes" if on else "iterations"),
-               False, "heatmap: nodes", next(checks))
+               app.heat_quantity == "nodes", "heatmap: nodes", next(checks))

@@ -43,7 +43,7 @@ class WindowEvents:
         app.plotter.add_key_event("z", lambda: self.guarded(app.zoom_to_selection))
         app.plotter.add_key_event("Escape", lambda: self.guarded(app.clear_selection))
         app.plotter.render_window.AddObserver(
-            "WindowResizeEvent", lambda *_: self.guarded(app.controls.relayout))
+            "WindowResizeEvent", lambda *_: self.guarded(app.relayout))
 
     def guarded(self, fn, *args) -> None:
         """Call ``fn``; an exception is shown in the window, never raised into VTK."""

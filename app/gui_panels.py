@@ -17,10 +17,13 @@ import numpy as np
 import pyvista as pv
 from vtkmodules.vtkRenderingCore import vtkCellPicker
 
+from .gui_text import elide, elide_lines, text_scale
 from .gui_views import (
     fit_image_camera,
+    image_pixels,
     image_quad,
     image_texture,
+    level_ticks,
     parallelograms,
     surface_preview,
 )
@@ -46,8 +49,28 @@ BOX_EDGE = (0.1, 0.1, 0.15)
 BOX_EDGE_OPACITY = 0.9
 FADED_BOX_OPACITY = 0.06
 FADED_SURFACE_OPACITY = 0.35
-#: The heatmap panel's content is this much wider than the image (room for the colour bar).
+#: The image panels' content is this much wider than the image (room for the colour bar).
 HEAT_ROOM = 1.24
+#: ... and framed with this margin around it (room for the caption).
+IMAGE_MARGIN = 1.16
+#: Font sizes at the design size (app.gui_text.DESIGN_SIZE): captions, colour bars' titles
+#: and tick labels.
+CAPTION_FONT = 8.0
+BAR_TITLE_FONT = 15.0
+BAR_LABEL_FONT = 15.0
+#: Colour bars: the level or tightness legend of view (a), horizontal at its bottom right;
+#: the image panels' colour bars, vertical at their right.
+LEGEND_BAR = {"vertical": False, "position_x": 0.55, "position_y": 0.02, "width": 0.42,
+              "height": 0.13}
+PANEL_BAR = {"vertical": True, "position_x": 0.8, "position_y": 0.1, "width": 0.12,
+             "height": 0.68}
+#: The titles of view (a)'s legends.
+LEVEL_LEGEND, TIGHTNESS_LEGEND = "tree level", "box / enclosure volume"
+#: The vertical colour bar of panel (b) is titled by the mapped quantity's symbol (its full
+#: name is in the caption); its titles differ from the heatmap's ("iterations", "nodes"):
+#: pyvista keeps colour bars by title.
+SHORT_TITLES = {"gaussian_curvature": "K", "mean_curvature": "H", "area": "area",
+                "iterations": "iterations ", "nodes": "nodes "}
 
 VIEW, BEAUTY, HEAT, STRIP = (0, 0), (0, 1), (0, 2), (1, 0)
 _INSPECT = ("patch", "lines", "line_boxes", "corners", "pp", "tested", "entered",
@@ -65,9 +88,28 @@ class SceneView:
         self._picker = vtkCellPicker()
         self._picker.SetTolerance(0.0005)
         self._picker.PickFromListOn()
+        self.captions = {}
 
     def _font(self, size: float) -> int:
-        return max(4, int(round(size * self.pl.window_size[1] / 600.0)))
+        return max(4, int(round(size * text_scale(self.pl.window_size))))
+
+    def _panel_width(self, where) -> float:
+        """Width in pixels of a subplot."""
+        x0, _, x1, _ = self.pl.renderers[self.pl.renderers.loc_to_index(where)].GetViewport()
+        return (x1 - x0) * self.pl.window_size[0]
+
+    def colour_bar(self, title, mapper, place, n_labels=5, fmt="%.3g"):
+        """A colour bar of ``mapper``'s lookup table at ``place`` (a dict such as
+        :data:`LEGEND_BAR`), with readable tick labels."""
+        return self.pl.add_scalar_bar(title, mapper=mapper, n_labels=n_labels, fmt=fmt,
+                                      title_font_size=self._font(BAR_TITLE_FONT),
+                                      label_font_size=self._font(BAR_LABEL_FONT), color=INK,
+                                      unconstrained_font_size=True, render=False, **place)
+
+    def remove_bars(self, *titles) -> None:
+        for title in titles:
+            if title in self.pl.scalar_bars:
+                self.pl.remove_scalar_bar(title, render=False)
 
     def renderer(self, where):
         self.pl.subplot(*where)
@@ -84,18 +126,39 @@ class SceneView:
 
     # -- view (a) ---------------------------------------------------------------------------
 
-    def caption(self, where, text, name, position=(0.01, 0.945), size=8.0, color=INK,
-                backdrop=False):
-        """A line of text in a panel, at a position in the panel's fractions (on a light
-        backdrop where it lies over the scene)."""
+    def caption(self, where, text, name, position=(0.01, 0.945), size=CAPTION_FONT,
+                color=INK, backdrop=False, tail="", width=None):
+        """Text in a panel, at a position in the panel's fractions (on a light backdrop where
+        it lies over the scene), each line elided with "…" to fit ``width`` (a fraction of
+        the panel; default: up to its right edge). With ``tail``, the caption is ``text +
+        tail`` and ``text`` (a surface's name) is shortened first."""
+        self.captions[name] = (where, text, name, position, size, color, backdrop, tail,
+                                width)
         self.renderer(where)
-        actor = self.pl.add_text(text, position=position, viewport=True,
+        actor = self.pl.add_text(text + tail, position=position, viewport=True,
                                  font_size=self._font(size), color=color, name=name,
                                  render=False)
+        room = self._panel_width(where) * ((1.0 - 2 * position[0]) if width is None
+                                           else width)
+        prop = actor.GetTextProperty()
+        if tail and "\n" not in text + tail:
+            actor.SetInput(elide(text, room, prop, tail=tail))
+        else:
+            actor.SetInput(elide_lines(text + tail, room, prop))
         if backdrop:
             actor.prop.background_color = (1.0, 1.0, 1.0)
             actor.prop.background_opacity = 0.75
         return actor
+
+    def recaption(self) -> None:
+        """Every caption again, elided to the window's new size."""
+        for args in list(self.captions.values()):
+            self.caption(*args)
+
+    def remove_caption(self, where, name) -> None:
+        self.captions.pop(name, None)
+        self.renderer(where)
+        self.pl.remove_actor(name, render=False)
 
     def show_surfaces(self) -> None:
         """The tessellated previews (one actor per placed surface)."""
@@ -123,8 +186,7 @@ class SceneView:
         app = self.app
         start_grid = app.boxes.grid(app.level, app.cover)
         self.renderer(VIEW)
-        if "box / enclosure volume" in self.pl.scalar_bars:
-            self.pl.remove_scalar_bar("box / enclosure volume", render=False)
+        self.remove_bars(LEVEL_LEGEND, TIGHTNESS_LEGEND)
         if app.colour_by == "tightness":
             lo, hi = app.boxes.tightness_range
             kw = {"scalars": "tightness", "cmap": "plasma", "clim": (lo, hi),
@@ -142,17 +204,20 @@ class SceneView:
                 lighting=True,
                 show_scalar_bar=False, name="boxes", reset_camera=False, render=False, **kw)
             self.box_actor.visibility = app.show_boxes
-            if app.colour_by == "tightness" and app.show_boxes:
-                self.pl.add_scalar_bar("box / enclosure volume", mapper=self.box_actor.mapper,
-                                       vertical=False, position_x=0.55, position_y=0.04,
-                                       width=0.42, height=0.08, n_labels=3, fmt="%.3g",
-                                       title_font_size=self._font(11),
-                                       label_font_size=self._font(10), color=INK,
-                                       unconstrained_font_size=True, render=False)
+            if app.show_boxes:
+                # the legend of the boxes' colours (hidden while the inspector fades them)
+                if app.colour_by == "tightness":
+                    bar = self.colour_bar(TIGHTNESS_LEGEND, self.box_actor.mapper,
+                                          LEGEND_BAR, n_labels=3)
+                else:
+                    bar = self.colour_bar(LEVEL_LEGEND, self.box_actor.mapper, LEGEND_BAR,
+                                          n_labels=level_ticks(app.boxes.depth), fmt="%.0f")
+                bar.SetTextPositionToSucceedScalarBar()   # the title above, the ticks below
+                bar.SetVisibility(not faded)
         n = start_grid.n_cells
         kind = app.enclosure_kind()
         level = f"level {app.level}" + (" and leaves above" if app.cover else "")
-        self.caption(VIEW, f"{app.prep.scene.name}: {n} {kind}, {level}", "caption:view")
+        self.caption(VIEW, app.prep.scene.name, "caption:view", tail=f": {n} {kind}, {level}")
 
     def show_parallelograms(self) -> None:
         """The leaves' parallelograms (Fig. 7); the preview surface hides while they show."""
@@ -172,9 +237,13 @@ class SceneView:
     # -- inspector -------------------------------------------------------------------------
 
     def _fade(self, faded: bool) -> None:
-        """Fade the level's boxes and the surface while the inspector shows a construction."""
+        """Fade the level's boxes and the surface while the inspector shows a construction
+        (and hide the boxes' legend, which the inspector's text needs the room of)."""
         if getattr(self, "box_actor", None) is not None:
             self.box_actor.prop.opacity = FADED_BOX_OPACITY if faded else BOX_OPACITY
+        for title in (LEVEL_LEGEND, TIGHTNESS_LEGEND):
+            if title in self.pl.scalar_bars:
+                self.pl.scalar_bars[title].SetVisibility(not faded)
         for actor in getattr(self, "surface_actors", []):
             actor.prop.opacity = FADED_SURFACE_OPACITY if faded else 1.0
 
@@ -182,7 +251,7 @@ class SceneView:
         self.renderer(VIEW)
         for name in _INSPECT:
             self.pl.remove_actor(f"inspect:{name}", render=False)
-        self.pl.remove_actor("inspect:text", render=False)
+        self.remove_caption(VIEW, "inspect:text")
         self.clear_pixel_marker()
         self._fade(False)
 
@@ -303,46 +372,66 @@ class Panels(SceneView):
     # -- image panels ------------------------------------------------------------------------
 
     def show_image(self, image, preview: bool = False) -> None:
-        """The beauty image in (b), the heatmap with its colour bar in (c)."""
+        """The traced image in (b), with a colour bar where its colouring maps a number; the
+        heatmap with its colour bar in (c)."""
         height, width = image.surface_index.shape
         quad = image_quad(width, height)
         add = {"lighting": False, "reset_camera": False, "pickable": False, "render": False}
         self.renderer(BEAUTY)
         self.pl.add_mesh(quad, texture=image_texture(srgb_encode(image.rgb)), name="beauty",
                          **add)
+        self.remove_bars(*SHORT_TITLES.values())
+        bar = self.app.colour_bar(image)
+        if bar is None:
+            self.pl.remove_actor("beauty:scale", render=False)
+        else:
+            from matplotlib.colors import LinearSegmentedColormap
+
+            cmap = LinearSegmentedColormap.from_list("paratrace", bar["table"], N=256)
+            keeper = self._scale_keeper("beauty:scale", bar["range"], cmap, add)
+            self.colour_bar(SHORT_TITLES[bar["mode"]], keeper.mapper, PANEL_BAR,
+                            fmt=bar["fmt"])
         heat = self.app.heatmap(image)
         title, top, colours = heat["title"], heat["top"], heat["colours"]
         self.renderer(HEAT)
-        for old in [t for t in list(self.pl.scalar_bars.keys())
-                    if t in ("iterations", "nodes")]:
-            self.pl.remove_scalar_bar(old, render=False)
+        self.remove_bars("iterations", "nodes")
         self.pl.add_mesh(quad, texture=image_texture(colours), name="heat", **add)
-        # the colour bar reads a lookup table: an invisible point carries it
-        scale = pv.PolyData(np.zeros((2, 3)))
-        scale.point_data["value"] = [0.0, top]
-        keeper = self.pl.add_mesh(scale, scalars="value", cmap=HEATMAP_CMAP, clim=(0, top),
-                                  show_scalar_bar=False, name="heat:scale", **add)
-        keeper.visibility = False
-        self.pl.add_scalar_bar(title, mapper=keeper.mapper, vertical=True, position_x=0.84,
-                               position_y=0.1, width=0.1, height=0.7, n_labels=5,
-                               fmt="%.0f", title_font_size=self._font(10),
-                               label_font_size=self._font(10), color=INK,
-                               unconstrained_font_size=True, render=False)
+        keeper = self._scale_keeper("heat:scale", (0.0, top), HEATMAP_CMAP, add)
+        self.colour_bar(title, keeper.mapper, PANEL_BAR, fmt="%.0f")
         aspect = width / height
         for where in (BEAUTY, HEAT):
             # the same framing in both panels; room for the colour bar and the captions
             ren = self.renderer(where)
-            fit_image_camera(ren, aspect * HEAT_ROOM, margin=1.16)
-            centre = 0.5 * aspect * (HEAT_ROOM if where == HEAT else 1.0)
+            fit_image_camera(ren, aspect * HEAT_ROOM, margin=IMAGE_MARGIN)
+            centre = 0.5 * aspect * HEAT_ROOM
             ren.camera.focal_point = (centre, 0.53, 0.0)
             ren.camera.position = (centre, 0.53, 10.0)
         st = image.stats
         what = "preview" if preview else "ray traced"
-        self.caption(BEAUTY, f"{what} {width}x{height}, {st['trace_seconds'] * 1e3:.0f} ms",
-                     "caption:beauty")
+        colour = f", {bar['label']}" if bar is not None else ""
+        self.caption(BEAUTY, f"{what} {width}x{height}, {st['trace_seconds'] * 1e3:.0f} ms"
+                     f"{colour}", "caption:beauty")
         self.caption(HEAT, heat["caption"], "caption:heat")
         if not preview:
             self.image_shown = (width, height)
+
+    def _scale_keeper(self, name, clim, cmap, add):
+        """An invisible actor whose lookup table a colour bar reads (the image panels show
+        textures, which have none)."""
+        scale = pv.PolyData(np.zeros((2, 3)))
+        scale.point_data["value"] = [float(clim[0]), float(clim[1])]
+        keeper = self.pl.add_mesh(scale, scalars="value", cmap=cmap, clim=clim,
+                                  show_scalar_bar=False, name=name, **add)
+        keeper.visibility = False
+        return keeper
+
+    def image_pixels(self, aspect: float) -> tuple[int, int]:
+        """Width and height in screen pixels of an image of ``aspect`` as panel (b) shows
+        it (:func:`app.gui_views.image_pixels` of the panel's size and framing)."""
+        x0, y0, x1, y1 = self.pl.renderers[self.pl.renderers.loc_to_index(BEAUTY)] \
+            .GetViewport()
+        w, h = self.pl.window_size
+        return image_pixels((x1 - x0) * w, (y1 - y0) * h, aspect, HEAT_ROOM, IMAGE_MARGIN)
 
     def clear_pixel_marker(self) -> None:
         for where in (BEAUTY, HEAT):
@@ -395,11 +484,7 @@ class Panels(SceneView):
     # -- status ------------------------------------------------------------------------------
 
     def show_status(self, text: str) -> None:
-        self.renderer(STRIP)
-        self.pl.add_text(text, position=(0.008, 0.04), viewport=True,
-                         font_size=self._font(8), color=INK, name="status", render=False)
+        self.caption(STRIP, text, "status", position=(0.008, 0.04), size=8.0)
 
     def show_error(self, text: str) -> None:
-        self.renderer(STRIP)
-        self.pl.add_text(text, position=(0.008, 0.19), viewport=True,
-                         font_size=self._font(9), color=ERROR_RED, name="error", render=False)
+        self.caption(STRIP, text, "error", position=(0.008, 0.19), size=9.0, color=ERROR_RED)

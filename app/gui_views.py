@@ -243,6 +243,12 @@ def headlight_position(camera: Camera, size: float) -> tuple[float, float, float
     return tuple((pos + 0.3 * size * (r + w)).tolist())
 
 
+def _image_scale(panel_aspect: float, aspect: float, margin: float) -> float:
+    """Half the height, in image heights, that a panel of ``panel_aspect`` shows when it
+    frames content ``[0, aspect] × [0, 1]`` with ``margin`` (the parallel scale)."""
+    return margin * 0.5 * max(1.0, aspect / max(1e-9, panel_aspect))
+
+
 def fit_image_camera(renderer, aspect: float, margin: float = 1.02) -> None:
     """Frame an image panel ``[0, aspect] × [0, 1]`` in its renderer, parallel projection."""
     cam = renderer.camera
@@ -253,9 +259,41 @@ def fit_image_camera(renderer, aspect: float, margin: float = 1.02) -> None:
     x0, y0, x1, y1 = renderer.GetViewport()
     w, h = renderer.GetRenderWindow().GetSize() if renderer.GetRenderWindow() else (1, 1)
     panel = max(1e-9, (x1 - x0) * w) / max(1e-9, (y1 - y0) * h)
-    scale = 0.5 * max(1.0, aspect / panel)
-    cam.parallel_scale = margin * scale
+    cam.parallel_scale = _image_scale(panel, aspect, margin)
     renderer.ResetCameraClippingRange()
+
+
+def image_pixels(panel_width: float, panel_height: float, aspect: float, room: float = 1.0,
+                 margin: float = 1.02) -> tuple[int, int]:
+    """Width and height in screen pixels of an image of ``aspect`` (width over height) in a
+    panel of ``panel_width × panel_height`` pixels framed as :func:`fit_image_camera` frames
+    content ``room`` times wider than the image: the size of a render that puts one ray on
+    each pixel it is shown on.
+
+    Examples
+    --------
+    >>> image_pixels(400, 375, 400 / 375, room=1.24, margin=1.16)
+    (278, 261)
+    """
+    scale = _image_scale(panel_width / max(1e-9, panel_height), aspect * room, margin)
+    height = max(1, int(panel_height / (2.0 * scale)))
+    return max(1, int(round(height * aspect))), height
+
+
+def level_ticks(depth: int, most: int = 8) -> int:
+    """How many tick labels a level legend over [0, depth] gets: at most ``most``, each on
+    a whole level where that can be.
+
+    Examples
+    --------
+    >>> level_ticks(12), level_ticks(7), level_ticks(16), level_ticks(1)
+    (7, 8, 5, 2)
+    """
+    depth = max(1, int(depth))
+    for n in range(min(most, depth + 1), 1, -1):
+        if depth % (n - 1) == 0:
+            return n
+    return 2
 
 
 def scale_top(values) -> float:

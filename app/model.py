@@ -27,20 +27,22 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from ..core import coloring as colouring
 from ..core.config import TraceOptions, TreeOptions
 from ..core.expr import FormulaError
 from ..core.render import prepare, render
-from ..core.scene import Light, SceneError, load_scene
+from ..core.scene import COLOR_MODES, Light, SceneError, load_scene
 from ..core.verify import verify
 from .gui_views import LevelBoxes, headlight_position, scale_top
 from .images import heatmap_rgb
 
-#: Default height of the full render pass (the width follows the 3-D view's aspect): small, so
-#: that the application stays responsive on two cores (about 0.5–1 M rays per second).
+#: Height of the full render pass of a face that cannot say how many pixels its traced panel
+#: has (a bare model; the web page): the width follows the 3-D view's aspect. The desktop
+#: window traces at its panel's own resolution (:meth:`Model.panel_pixels`).
 RENDER_HEIGHT = 160
 #: The first pass after a change has this fraction of the full pass's width and height.
 PREVIEW_FACTOR = 3
@@ -56,8 +58,80 @@ ITERATIONS_RANGE = (1, 30)
 #: The scene shown without an argument: the paper's goblet (Figs. 6 and 7).
 DEFAULT_SCENE = "goblet"
 
+#: What the enclosures can be coloured by (``paratrace gui --colour``) and what the heatmap
+#: can count (``--heatmap``).
+ENCLOSURE_COLOURS = ("level", "tightness")
+HEAT_QUANTITIES = ("iterations", "nodes")
+#: What the traced surfaces can be coloured by: the scene files' ``color_by`` modes
+#: (:data:`core.scene.COLOR_MODES`, :mod:`core.coloring`), the one list both faces offer.
+COLOR_BY_CHOICES = COLOR_MODES
+#: What the pickers call them (the colour bar's label is :data:`core.coloring.LABELS`').
+COLOR_BY_TITLES = {"gaussian_curvature": "Gaussian curvature",
+                   "mean_curvature": "mean curvature", "area": "area element",
+                   "iterations": "Newton iterations", "nodes": "tree nodes"}
+
+
+def color_by_title(mode: str) -> str:
+    """What the pickers call colouring ``mode``.
+
+    >>> color_by_title("gaussian_curvature"), color_by_title("uv")
+    ('Gaussian curvature', 'uv')
+    """
+    return COLOR_BY_TITLES.get(mode, mode)
+
+
+@dataclass(frozen=True)
+class ViewOptions:
+    """What the views show at first (``paratrace gui --colour ... --cover ...``); every
+    field is also a control of both faces.
+
+    Attributes
+    ----------
+    colour_by : the enclosures' colours, ``"level"`` or ``"tightness"`` (axis box volume
+        over enclosure volume)
+    heat_quantity : what the heatmap counts, Newton ``"iterations"`` or tree ``"nodes"``
+    cover : also show the leaves above the chosen level
+    show_boxes : show the enclosures at all
+    show_parallelograms : the leaves' parallelograms (Fig. 7) instead of the surface preview
+    color_by : the traced surfaces' colouring, one of :data:`COLOR_BY_CHOICES`; None keeps
+        each surface's own (its scene's ``color_by``, constant by default)
+
+    Examples
+    --------
+    >>> ViewOptions(colour_by="tightness").cover
+    False
+    >>> ViewOptions(color_by="curvature")
+    Traceback (most recent call last):
+    ...
+    ValueError: color_by must be one of constant, uv, normal, gaussian_curvature, \
+mean_curvature, area, iterations, nodes, got 'curvature'
+    """
+
+    colour_by: str = "level"
+    heat_quantity: str = "iterations"
+    cover: bool = False
+    show_boxes: bool = True
+    show_parallelograms: bool = False
+    color_by: str | None = None
+
+    def __post_init__(self):
+        for name, allowed in (("colour_by", ENCLOSURE_COLOURS),
+                              ("heat_quantity", HEAT_QUANTITIES)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {', '.join(allowed)}, got "
+                                 f"{getattr(self, name)!r}")
+        if self.color_by is not None and self.color_by not in COLOR_BY_CHOICES:
+            raise ValueError(f"color_by must be one of {', '.join(COLOR_BY_CHOICES)}, got "
+                             f"{self.color_by!r}")
+
+    @classmethod
+    def names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]
+
+
 _TREE_KEYS = set(TreeOptions.names())
 _TRACE_KEYS = set(TraceOptions.names())
+_VIEW_KEYS = set(ViewOptions.names())
 
 
 def param_range(param, value: float) -> tuple[float, float]:
@@ -71,23 +145,31 @@ def param_range(param, value: float) -> tuple[float, float]:
 
 
 def split_options(options: dict, command: str = "gui"):
-    """Split keyword options into TreeOptions, TraceOptions and the render size; bad values
-    become a one-line :class:`SceneError`."""
+    """Split keyword options into TreeOptions, TraceOptions, the render size and the
+    :class:`ViewOptions`; bad values become a one-line :class:`SceneError`.
+
+    Examples
+    --------
+    >>> tree, trace, size, view = split_options({"tolerance": 0.2, "cover": True})
+    >>> tree.tolerance, size, view.cover
+    (0.2, None, True)
+    """
     options = dict(options)
     size = options.pop("size", None)
-    unknown = set(options) - _TREE_KEYS - _TRACE_KEYS
+    unknown = set(options) - _TREE_KEYS - _TRACE_KEYS - _VIEW_KEYS
     if unknown:
         raise SceneError(f"{command}: unknown option(s) {', '.join(sorted(unknown))}")
     try:
         tree = TreeOptions(**{k: v for k, v in options.items() if k in _TREE_KEYS})
         trace = TraceOptions(**{k: v for k, v in options.items() if k in _TRACE_KEYS})
+        view = ViewOptions(**{k: v for k, v in options.items() if k in _VIEW_KEYS})
     except (TypeError, ValueError) as err:
         raise SceneError(f"{command}: {err}") from None
     if size is not None:
         if len(size) != 2 or not all(int(s) >= 1 for s in size):
             raise SceneError(f"{command}: --size needs two positive numbers, got {size!r}")
         size = (int(size[0]), int(size[1]))
-    return tree, trace, size
+    return tree, trace, size, view
 
 
 class Model:
@@ -97,6 +179,10 @@ class Model:
     ----------
     scene, scene_name : the :class:`core.scene.Scene` shown and the name it was loaded by
     tree_options, trace_options : :class:`core.config.TreeOptions`, ``TraceOptions``
+    colour_by, heat_quantity, cover, show_boxes, show_parallelograms : what the views show
+        (:class:`ViewOptions`)
+    color_by : the traced surfaces' colouring forced on every surface (one of
+        :data:`COLOR_BY_CHOICES`), or None: each surface's own (:meth:`shown_color_by`)
     prep : :class:`core.render.Prepared` of the current scene and options
     boxes : :class:`app.gui_views.LevelBoxes` of the current trees
     level : the tree level shown
@@ -110,18 +196,20 @@ class Model:
     """
 
     def __init__(self, scene_name, level=None, tree_options=None, trace_options=None,
-                 size=None):
+                 size=None, view=None):
         self.tree_options = tree_options or TreeOptions()
         self.trace_options = trace_options or TraceOptions()
         self.size_option = size
         self.error = ""
         self.status = ""
         self.timings: dict[str, float] = {}
-        self.colour_by = "level"
-        self.heat_quantity = "iterations"
-        self.cover = False
-        self.show_boxes = True
-        self.show_parallelograms = False
+        view = view or ViewOptions()
+        self.colour_by = view.colour_by
+        self.heat_quantity = view.heat_quantity
+        self.cover = view.cover
+        self.show_boxes = view.show_boxes
+        self.show_parallelograms = view.show_parallelograms
+        self.color_by = view.color_by
         self.selection = None
         self.construction = None
         self.ray = None
@@ -146,11 +234,17 @@ class Model:
         """Width over height of the 3-D view (the render has the same aspect)."""
         return 4.0 / 3.0
 
+    def panel_pixels(self) -> tuple[int, int] | None:
+        """Width and height in screen pixels of the traced image as the face shows it (the
+        full pass traces that many rays, one per pixel), or None if the face cannot say."""
+        return None
+
     # -- what a face draws (hooks; the model calls them after each change) -----------------
 
     def _show_control(self, name: str, value) -> None:
         """A control's value changed without the user (``level``, ``tolerance``,
-        ``max_depth``, ``max_iterations``, ``enclosure``, ``reduce``, ``param:K:NAME``)."""
+        ``max_depth``, ``max_iterations``, ``enclosure``, ``reduce``, ``colour_by``,
+        ``color_by``, ``param:K:NAME``)."""
 
     def _show_scene(self) -> None:
         """A new scene: its camera, surface choice and parameter controls."""
@@ -193,6 +287,19 @@ class Model:
         self.scene = load_scene(name)
         self.scene_name = str(name)
         self.scene.surfaces = [replace(p, params=dict(p.params)) for p in self.scene.surfaces]
+        self._scene_color_by = [p.color_by for p in self.scene.surfaces]
+        self._apply_color_by()
+
+    def _apply_color_by(self) -> None:
+        """Give every surface the forced colouring (:attr:`color_by`), or its own back; and
+        the prepared scene its :class:`core.coloring.Coloring` of each (ranges estimated
+        anew)."""
+        for placed, own in zip(self.scene.surfaces, self._scene_color_by, strict=True):
+            placed.color_by = self.color_by or own
+        prep = getattr(self, "prep", None)
+        if prep is not None and prep.scene is self.scene:
+            prep.colorings = [colouring.coloring(p, t.params)
+                              for p, t in zip(self.scene.surfaces, prep.trees, strict=True)]
 
     def _default_level(self) -> int:
         """The deepest level above which no level has more than DEFAULT_LEVEL_NODES nodes."""
@@ -384,16 +491,17 @@ class Model:
     def set_surface(self, name: str) -> None:
         """Switch to another sample surface (or scene): a fresh tree, camera and sliders."""
         try:
-            old = (self.scene, self.scene_name)
+            old = (self.scene, self.scene_name, self._scene_color_by)
             self._scene_from(name)
             self.prep = prepare(self.scene, self.tree_options, self.trace_options)
         except (SceneError, FormulaError) as err:
-            self.scene, self.scene_name = old
+            self.scene, self.scene_name, self._scene_color_by = old
             return self.report(err)
         self._clear_error()
         self.boxes = LevelBoxes(self.prep.trees, [p.translate for p in self.scene.surfaces])
         self.level = self._default_level()
         self._show_control("level", self.level)
+        self._show_control("color_by", self.shown_color_by())
         self._show_scene()
         self._redraw(surfaces=True)
         return None
@@ -406,6 +514,15 @@ class Model:
         names = sample_names()
         return names if self.scene_name in names else [self.scene_name] + names
 
+    def choice_title(self, choice: str) -> str:
+        """What the surface picker calls a choice: a sample by its name, the file shown by
+        its title (a surface file's ``name``, :attr:`core.scene.Scene.name`), not its path."""
+        from ..core.scene import sample_names
+
+        if choice == self.scene_name and choice not in sample_names():
+            return self.scene.name
+        return choice
+
     def param_items(self):
         """``(surface index, name, core.scene.Param, current value)`` of every parameter."""
         for k, placed in enumerate(self.scene.surfaces):
@@ -414,9 +531,47 @@ class Model:
 
     def set_colour_by(self, what: str) -> None:
         """Colour the enclosures by ``"level"`` or by ``"tightness"``."""
+        if what not in ENCLOSURE_COLOURS:
+            return self.report(ValueError(f"colour the enclosures by "
+                                          f"{' or '.join(ENCLOSURE_COLOURS)}, not {what!r}"))
         self.colour_by = what
+        self._show_control("colour_by", what)
         self._show_level()
         self.draw()
+        return None
+
+    def set_color_by(self, mode: str | None) -> None:
+        """Colour the traced surfaces by ``mode`` (one of :data:`COLOR_BY_CHOICES`:
+        constant, uv, normal, Gaussian or mean curvature, area, Newton iterations or tree
+        nodes, :mod:`core.coloring`), every surface alike; None gives each surface its own
+        back. Traces again (the tree stays)."""
+        if mode is not None and mode not in COLOR_BY_CHOICES:
+            return self.report(ValueError(f"colour the surfaces by one of "
+                                          f"{', '.join(COLOR_BY_CHOICES)}, not {mode!r}"))
+        self.color_by = mode
+        self._apply_color_by()
+        self._show_control("color_by", self.shown_color_by())
+        self._retrace()
+        return None
+
+    def shown_color_by(self) -> str:
+        """The colouring the pickers show: the forced one, else the first surface's."""
+        return self.color_by or self.scene.surfaces[0].color_by
+
+    def colour_bar(self, image) -> dict | None:
+        """The colour bar of ``image``'s colouring, if a surface's mode maps a number (the
+        first such surface's): ``label``, ``range`` (lo, hi), the display colour ``table``
+        (:func:`core.coloring.colormap`) and the tick ``fmt``; None for constant, uv and
+        normal colourings."""
+        for c in image.stats.get("colorings", []):
+            if c.get("range") is not None:
+                mode = c["color_by"]
+                lo, hi = (float(x) for x in c["range"])
+                counter = mode in colouring.COUNTERS
+                fmt = "%.0f" if counter and hi - lo >= 4 else "%.3g"
+                return {"mode": mode, "label": c.get("label", colouring.LABELS[mode]),
+                        "range": (lo, hi), "table": colouring.colormap(mode), "fmt": fmt}
+        return None
 
     def set_cover(self, on: bool) -> None:
         """Also show the leaves above the chosen level, so the boxes cover the surface."""
@@ -443,23 +598,26 @@ class Model:
     def heatmap(self, image) -> dict:
         """The heatmap of ``image`` as shown: ``colours`` (H, W, 3) in [0, 1], ``title``
         (``"iterations"`` or ``"nodes"``), ``top`` of the colour scale, the ``mean`` line and
-        the panel's ``caption``."""
+        the panel's ``caption``, which says how many pixels hit a surface (the nodes
+        heatmap shows every pixel: a ray that misses visits nodes too)."""
         hit = image.surface_index >= 0
+        hits = f"{int(np.count_nonzero(hit))} of {hit.size} pixels hit"
         if self.heat_quantity == "nodes":
+            # every ray visits nodes, so every pixel is shown; the caption counts the hits
             values = image.nodes.astype(np.float64)
             title = "nodes"
             top = scale_top(values)
             colours = heatmap_rgb(values, vmax=top)
-            mean = f"{values.mean():.1f} nodes per pixel"
+            mean = f"{values.mean():.1f} per pixel"
         else:
             values = image.iterations.astype(np.float64)
             title = "iterations"
             top = scale_top(values[hit])
             colours = heatmap_rgb(values, vmax=top, mask=hit)
             mean = f"{image.stats['newton_iterations_per_hit']:.2f} per hit"
-        what = "tree nodes visited" if title == "nodes" else "Newton iterations"
+        what = "tree nodes" if title == "nodes" else "Newton iterations"
         return {"colours": colours, "title": title, "top": top, "mean": mean,
-                "caption": f"{what} per pixel: {mean}"}
+                "caption": f"{what}: {mean} ({hits})"}
 
     # -- inspector ------------------------------------------------------------------------
 
@@ -528,9 +686,13 @@ class Model:
     # -- tracing ----------------------------------------------------------------------------
 
     def render_size(self) -> tuple[int, int]:
-        """The full pass's size: ``--size``, else RENDER_HEIGHT rows at the view's aspect."""
+        """The full pass's size: ``--size``, else the traced panel's own pixels
+        (:meth:`panel_pixels`), else RENDER_HEIGHT rows at the view's aspect."""
         if self.size_option:
             return self.size_option
+        shown = self.panel_pixels()
+        if shown is not None:
+            return shown
         return max(1, int(round(RENDER_HEIGHT * self.view_aspect()))), RENDER_HEIGHT
 
     def _view_state(self):

@@ -4,10 +4,12 @@ The web face of :class:`app.model.Model`, beside the desktop window of :mod:`app
 same three linked views — (a) the enclosures of a tree level over the surface's preview
 (rendered on the server, :class:`trame_pyvista.PyVistaRemoteView`; drag to turn it, and the
 render follows), (b) the exact ray-traced image and (c) its Newton-iteration (or tree-node)
-heatmap (Figs. 6–7 and Sect. 5 of Barth, Lieger and Schindler 1994) — with the same controls,
-plus what a browser does well: text fields for x, y, z, the u and v domains and ``[defs]``,
-a slider and a number box for each of the surface's ``[params]``, a surface picker, and
-downloads of the render (PNG, EXR) and of the surface file (TOML). Clicking a pixel of (b)
+heatmap (Figs. 6–7 and Sect. 5 of Barth, Lieger and Schindler 1994) — with the same controls
+(the traced image's colouring too, :data:`app.model.COLOR_BY_CHOICES`, with its colour bar
+where the mode maps a number), plus what a browser does well: text fields for x, y, z,
+the u and v domains and ``[defs]``, a slider and a number box for each of the surface's
+``[params]``, a surface picker, and downloads of the render (PNG, EXR) and of the surface
+file (TOML). Clicking a pixel of (b)
 or (c) shows its ray's way through the tree and its Newton path; clicking a box in (a) shows
 the part's construction (Figs. 2–5).
 
@@ -40,11 +42,13 @@ import pyvista as pv
 from .gui_panels import VIEW_BOTTOM, VIEW_TOP, SceneView
 from .gui_views import camera_from_view, set_view_camera
 from .model import (
+    COLOR_BY_CHOICES,
     DEFAULT_SCENE,
     ITERATIONS_RANGE,
     MAX_DEPTH_RANGE,
     TOLERANCE_RANGE,
     Model,
+    color_by_title,
     param_range,
     split_options,
 )
@@ -57,6 +61,8 @@ PREVIEW_LEAD = 0.03
 FIELDS = ("x", "y", "z", "u_lo", "u_hi", "v_lo", "v_hi", "defs")
 #: Steps of the parameter sliders between [min, max].
 PARAM_STEPS = 200
+#: Size in pixels of the colour bar's picture under image (b).
+COLOUR_BAR_SIZE = (256, 12)
 
 _servers = itertools.count()
 
@@ -73,6 +79,22 @@ def png_bytes(colours) -> bytes:
 
 def data_url(png: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
+def colour_bar_colours(table, size=COLOUR_BAR_SIZE) -> np.ndarray:
+    """A horizontal colour bar ``(height, width, 3)`` of a display colour table (rows of
+    :func:`core.coloring.colormap`), low values on the left, drawn as the render maps them
+    (linearly between the table's rows).
+
+    >>> colour_bar_colours(np.array([[0.0, 0, 0], [1.0, 1, 1]]), (3, 1))[0, :, 0].tolist()
+    [0.0, 0.5, 1.0]
+    """
+    width, height = size
+    table = np.asarray(table, dtype=np.float64)
+    s = np.linspace(0.0, 1.0, width)
+    knots = np.linspace(0.0, 1.0, len(table))
+    row = np.stack([np.interp(s, knots, table[:, c]) for c in range(3)], axis=-1)
+    return np.repeat(row[None], height, axis=0)
 
 
 def defs_text(defs: dict) -> str:
@@ -109,7 +131,7 @@ class WebApp(Model):
     """
 
     def __init__(self, server, scene_name, level=None, tree_options=None, trace_options=None,
-                 size=None, view_size=VIEW_SIZE):
+                 size=None, view_size=VIEW_SIZE, view=None):
         self.server = server
         self.state = server.state
         self.plotter = None
@@ -119,7 +141,7 @@ class WebApp(Model):
         self._view_dirty = True       # view (a) changed since it was last rendered
         self.progressive_knobs = True
         super().__init__(scene_name, level=level, tree_options=tree_options,
-                         trace_options=trace_options, size=size)
+                         trace_options=trace_options, size=size, view=view)
         self.plotter = pv.Plotter(off_screen=True, window_size=list(view_size))
         self.plotter.render_window.SetMultiSamples(0)
         self.plotter.set_background(VIEW_BOTTOM, top=VIEW_TOP)
@@ -128,7 +150,7 @@ class WebApp(Model):
             "error": "", "field_errors": {f: "" for f in FIELDS}, "status": "",
             "inspector": "", "render_src": "", "heat_src": "", "render_caption": "",
             "heat_caption": "", "heat_top": "", "image_serial": 0, "box_count": 0,
-            "view_caption": "", "surfaces": self.surface_choices(),
+            "view_caption": "", "surfaces": self._surface_items(),
             "level_max": max(1, self.boxes.depth),
             "tolerance_range": [math.log10(t) for t in TOLERANCE_RANGE],
             "max_depth_range": list(MAX_DEPTH_RANGE),
@@ -137,8 +159,14 @@ class WebApp(Model):
             "max_depth": min(self.tree_options.max_depth, MAX_DEPTH_RANGE[1]),
             "max_iterations": min(self.trace_options.max_iterations, ITERATIONS_RANGE[1]),
             "axis_boxes": self.tree_options.enclosure == "box",
-            "reduce": self.tree_options.reduce, "tightness": False, "cover": False,
-            "show_boxes": True, "parallelograms": False, "heat_nodes": False, "marker": "",
+            "reduce": self.tree_options.reduce, "tightness": self.colour_by == "tightness",
+            "cover": self.cover, "show_boxes": self.show_boxes,
+            "parallelograms": self.show_parallelograms,
+            "heat_nodes": self.heat_quantity == "nodes", "marker": "",
+            "color_by": self.shown_color_by(),
+            "color_modes": [{"title": color_by_title(m), "value": m} for m in COLOR_BY_CHOICES],
+            "color_bar_src": "", "color_bar_low": "", "color_bar_high": "",
+            "color_bar_label": "",
         })
         self._show_control("tolerance", self.tree_options.tolerance)
         self._show_scene()
@@ -173,6 +201,10 @@ class WebApp(Model):
             s.axis_boxes = value == "box"
         elif name == "reduce":
             s.reduce = bool(value)
+        elif name == "colour_by":
+            s.tightness = value == "tightness"
+        elif name == "color_by":
+            s.color_by = value
         elif name.startswith("param:"):
             s.params = self._param_rows()
 
@@ -191,7 +223,7 @@ class WebApp(Model):
         s = self.state
         surface = self.scene.surfaces[0].surface
         s.surface = self.scene_name
-        s.surfaces = self.surface_choices()
+        s.surfaces = self._surface_items()
         s.formula_note = "" if len(self.scene.surfaces) == 1 else \
             f"the formulas of {surface.name}, the first of {len(self.scene.surfaces)} surfaces"
         self._fields = {"x": surface.x, "y": surface.y, "z": surface.z,
@@ -205,6 +237,10 @@ class WebApp(Model):
         set_view_camera(self.scene_view.view.camera, self.prep.camera)
         self.scene_view.view.reset_camera_clipping_range()
         self._view_dirty = True
+
+    def _surface_items(self) -> list[dict]:
+        """The surface picker's items: each choice by its title (a file by its ``name``)."""
+        return [{"title": self.choice_title(c), "value": c} for c in self.surface_choices()]
 
     def _show_surfaces(self) -> None:
         self.scene_view.show_surfaces()
@@ -236,6 +272,14 @@ class WebApp(Model):
         what = "preview" if preview else "ray traced"
         ms = image.stats["trace_seconds"] * 1e3
         s.render_caption = f"{what} {width}x{height}, {ms:.0f} ms"
+        bar = self.colour_bar(image)
+        if bar is None:
+            s.color_bar_src = s.color_bar_low = s.color_bar_high = s.color_bar_label = ""
+        else:
+            s.color_bar_src = data_url(png_bytes(colour_bar_colours(bar["table"])))
+            lo, hi = bar["range"]
+            s.color_bar_low, s.color_bar_high = bar["fmt"] % lo, bar["fmt"] % hi
+            s.color_bar_label = bar["label"]
         s.heat_caption = heat["caption"]
         s.heat_top = f"colour scale 0 to {heat['top']:.0f} {heat['title']}"
         if not preview:
@@ -350,6 +394,7 @@ class WebApp(Model):
         on("heat_nodes", lambda v: (self.heat_quantity == "nodes") != bool(v)
            and self.set_heat_quantity("nodes" if v else "iterations"))
         on("surface", lambda v: v and v != self.scene_name and self.set_surface(v))
+        on("color_by", lambda v: v and v != self.shown_color_by() and self.set_color_by(v))
         ctrl.trigger("apply_fields")(lambda texts=None: self._guard(self.apply_fields, texts))
         ctrl.trigger("set_param")(lambda key, value: self._guard(self._on_param, key, value))
         ctrl.trigger("pick_pixel")(lambda *a: self._guard(self.pick_at_image, *a))
@@ -513,7 +558,8 @@ def _page(app: WebApp):
         with layout.toolbar:
             v3.VSpacer()
             v3.VSelect(v_model=("surface", app.scene_name), items=("surfaces",),
-                       label="surface", density="compact", hide_details=True,
+                       item_title="title", item_value="value", label="surface",
+                       density="compact", hide_details=True,
                        style="max-width: 220px", classes="mx-2", id="surface")
             for what, mime in (("png", "image/png"), ("exr", "image/x-exr"),
                                ("toml", "application/toml")):
@@ -593,6 +639,20 @@ def _page(app: WebApp):
                                              classes="pixel-marker")
                                 html.Span("{{ image_serial }}", id="image-serial",
                                           style="display: none;")
+                                v3.VSelect(v_model=("color_by",), items=("color_modes",),
+                                           item_title="title", item_value="value",
+                                           label="colour by", density="compact",
+                                           hide_details=True, classes="mt-1", id="color-by")
+                                with html.Div(v_show="color_bar_src", id="color-bar",
+                                              classes="text-caption"):
+                                    html.Img(src=("color_bar_src",),
+                                             style="width: 100%; height: 12px; "
+                                                   "display: block;")
+                                    with html.Div(style="display: flex; justify-content: "
+                                                        "space-between;"):
+                                        html.Span("{{ color_bar_low }}")
+                                        html.Span("{{ color_bar_label }}")
+                                        html.Span("{{ color_bar_high }}")
                             with v3.VCol(cols=4):
                                 html.Div("(c) {{ heat_caption }}", id="heat-caption",
                                          classes="text-caption")
@@ -663,11 +723,11 @@ def build(scene: str | None = None, server=None, level: int | None = None, **opt
     if not os.environ.get("DISPLAY"):
         # view (a) renders off-screen on the server: without a display, Mesa's EGL at once
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    tree, trace, size = split_options(options, "web")
+    tree, trace, size, view = split_options(options, "web")
     if server is None:
         server = get_server(f"paratrace_{next(_servers)}", client_type="vue3")
     app = WebApp(server, scene or DEFAULT_SCENE, level=level, tree_options=tree,
-                 trace_options=trace, size=size)
+                 trace_options=trace, size=size, view=view)
     layout = _page(app)
     return app, layout
 
