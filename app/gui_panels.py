@@ -61,7 +61,7 @@ BAR_LABEL_FONT = 15.0
 #: Colour bars: the level or tightness legend of view (a), horizontal at its bottom right;
 #: the image panels' colour bars, vertical at their right.
 LEGEND_BAR = {"vertical": False, "position_x": 0.55, "position_y": 0.02, "width": 0.42,
-              "height": 0.13}
+              "height": 0.1}
 PANEL_BAR = {"vertical": True, "position_x": 0.8, "position_y": 0.1, "width": 0.12,
              "height": 0.68}
 #: The titles of view (a)'s legends.
@@ -205,19 +205,31 @@ class SceneView:
                 show_scalar_bar=False, name="boxes", reset_camera=False, render=False, **kw)
             self.box_actor.visibility = app.show_boxes
             if app.show_boxes:
-                # the legend of the boxes' colours (hidden while the inspector fades them)
-                if app.colour_by == "tightness":
-                    bar = self.colour_bar(TIGHTNESS_LEGEND, self.box_actor.mapper,
-                                          LEGEND_BAR, n_labels=3)
-                else:
-                    bar = self.colour_bar(LEVEL_LEGEND, self.box_actor.mapper, LEGEND_BAR,
-                                          n_labels=level_ticks(app.boxes.depth), fmt="%.0f")
-                bar.SetTextPositionToSucceedScalarBar()   # the title above, the ticks below
-                bar.SetVisibility(not faded)
+                self._legend(TIGHTNESS_LEGEND if app.colour_by == "tightness"
+                             else LEVEL_LEGEND, faded)
+        if self.box_actor is None or not app.show_boxes:
+            self.remove_caption(VIEW, "legend:title")
         n = start_grid.n_cells
         kind = app.enclosure_kind()
         level = f"level {app.level}" + (" and leaves above" if app.cover else "")
         self.caption(VIEW, app.prep.scene.name, "caption:view", tail=f": {n} {kind}, {level}")
+
+    def _legend(self, title: str, faded: bool) -> None:
+        """The legend of the boxes' colours at the bottom right of view (a): the bar with
+        its ticks below it, its title above it (VTK would draw the title into the ticks);
+        hidden while the inspector fades the boxes."""
+        tightness = title == TIGHTNESS_LEGEND
+        bar = self.colour_bar(title, self.box_actor.mapper, LEGEND_BAR,
+                              n_labels=3 if tightness else level_ticks(self.app.boxes.depth),
+                              fmt="%.3g" if tightness else "%.0f")
+        bar.SetTextPositionToPrecedeScalarBar()      # ticks below the bar
+        bar.SetTitle("")
+        bar.SetVisibility(not faded)
+        top = LEGEND_BAR["position_y"] + LEGEND_BAR["height"] + 0.01
+        label = self.caption(VIEW, title, "legend:title",
+                             position=(LEGEND_BAR["position_x"], top),
+                             width=LEGEND_BAR["width"])
+        label.SetVisibility(not faded)
 
     def show_parallelograms(self) -> None:
         """The leaves' parallelograms (Fig. 7); the preview surface hides while they show."""
@@ -244,6 +256,9 @@ class SceneView:
         for title in (LEVEL_LEGEND, TIGHTNESS_LEGEND):
             if title in self.pl.scalar_bars:
                 self.pl.scalar_bars[title].SetVisibility(not faded)
+        label = self.renderer(VIEW).actors.get("legend:title")
+        if label is not None:
+            label.SetVisibility(not faded)
         for actor in getattr(self, "surface_actors", []):
             actor.prop.opacity = FADED_SURFACE_OPACITY if faded else 1.0
 

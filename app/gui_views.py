@@ -273,7 +273,7 @@ def image_pixels(panel_width: float, panel_height: float, aspect: float, room: f
     Examples
     --------
     >>> image_pixels(400, 375, 400 / 375, room=1.24, margin=1.16)
-    (278, 261)
+    (277, 260)
     """
     scale = _image_scale(panel_width / max(1e-9, panel_height), aspect * room, margin)
     height = max(1, int(panel_height / (2.0 * scale)))

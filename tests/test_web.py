@@ -23,6 +23,7 @@ def app():
 
 
 def _reset(app):
+    app.set_color_by(None)
     app.set_surface("torus")
     assert app.error == "" and app.state.field_z == "r*sin(v)"
 
@@ -115,6 +116,50 @@ def test_picking_a_pixel_of_the_shown_image(app):
     assert app.selection == ("pixel", 20, 15) and "hit t = " in app.state.inspector
     app.clear_selection()
     assert app.state.inspector == ""
+
+
+def test_colour_picker_recolours_the_traced_image_with_its_colour_bar(app):
+    from paratrace.app.model import COLOR_BY_CHOICES
+
+    _reset(app)
+    s = app.state
+    assert [m["value"] for m in s.color_modes] == list(COLOR_BY_CHOICES)
+    assert s.color_by == "constant" and s.color_bar_src == ""
+    constant, serial = app.image.rgb.copy(), s.image_serial
+    s.color_by = "mean_curvature"    # the page's picker: the change listener drives the model
+    s.flush()
+    assert app.color_by == "mean_curvature" and app.error == ""
+    assert app.scene.surfaces[0].color_by == "mean_curvature"
+    assert s.image_serial > serial and not np.allclose(app.image.rgb, constant)
+    assert s.color_bar_src.startswith("data:image/png;base64,")
+    assert s.color_bar_label == "mean curvature H"
+    assert float(s.color_bar_low) == -float(s.color_bar_high) < 0     # 0 in the middle
+    app.set_color_by("uv")           # a mode that maps no number: no colour bar
+    assert s.color_by == "uv" and s.color_bar_src == "" and s.color_bar_label == ""
+    app.set_color_by("curvature")
+    assert "colour the surfaces by one of" in app.error and app.color_by == "uv"
+    app.set_surface("sphere")        # the choice stays with the next surface
+    assert app.scene.surfaces[0].color_by == "uv" and s.color_by == "uv"
+
+
+def test_the_page_starts_with_the_view_options_and_titles_files_by_name(tmp_path):
+    from paratrace.core.scene import SAMPLE_DIR
+
+    path = tmp_path / "my_torus_file.toml"
+    path.write_text((SAMPLE_DIR / "torus.toml").read_text().replace(
+        'name = "Torus"', 'name = "Ring"'))
+    app, _ = web.build(str(path), size=(20, 15), colour_by="tightness", cover=True,
+                       heat_quantity="nodes", color_by="area")
+    try:
+        s = app.state
+        assert (s.tightness, s.cover, s.heat_nodes, s.color_by) == (True, True, True, "area")
+        assert s.color_bar_label == "area element |s_u x s_v|"
+        assert {"title": "Ring", "value": str(path)} in s.surfaces
+        assert {"title": "sphere", "value": "sphere"} in s.surfaces
+        assert s.heat_caption.startswith("tree nodes: ") and "of 300 pixels hit" in \
+            s.heat_caption
+    finally:
+        app.close()
 
 
 def test_web_command_line_errors_are_one_line_and_serve_nothing():

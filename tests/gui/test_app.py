@@ -192,3 +192,15 @@ def test_programmatic_changes_move_the_sliders_and_bad_values_are_shown(make_app
     assert "tolerance must be > 0" in app.error and app.tree_options.tolerance == 0.25
     app.set_max_iterations(0)
     assert "max_iterations" in app.error and app.trace_options.max_iterations == 4
+
+
+def test_heatmap_captions_count_the_pixels_that_hit_a_surface(make_app):
+    app = make_app("sphere")
+    hit = app.image.surface_index >= 0
+    counted = f"({np.count_nonzero(hit)} of {hit.size} pixels hit)"
+    assert 0 < np.count_nonzero(hit) < hit.size
+    assert app.heatmap(app.image)["caption"].endswith(counted)
+    app.set_heat_quantity("nodes")       # every pixel is shown, but only the hits are counted
+    caption = app.heatmap(app.image)["caption"]
+    assert caption.startswith("tree nodes: ") and caption.endswith(counted)
+    assert app.panels.captions["caption:heat"][1] == caption
