@@ -17,6 +17,14 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+#: How far Newton's iteration may leave a leaf, as a fraction of the leaf's widths on every
+#: side (within the surface's domain; :func:`core.tree.newton_region`). Any root it converges
+#: to is a true hit, and every nearer root lies in a leaf that the traversal still visits
+#: (Sect. 4: the paper draws the iterate back into the part itself). The tree stores the
+#: interval derivatives over this region, so that the tracer proves a root found beside a
+#: leaf the only one of the region without a kernel call.
+NEWTON_MARGIN = 0.5
+
 #: The two kinds of enclosure of a part (Sect. 2): the paper's oriented parallelepiped, and the
 #: axis-aligned box of the interval values X, Y, Z that the paper argues against.
 ENCLOSURES = ("parallelepiped", "box")

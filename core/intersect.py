@@ -35,8 +35,9 @@ from numba import prange, types
 from . import enclosure as enc
 from . import reference as ref
 from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
-from .config import ReferenceOptions
+from .config import NEWTON_MARGIN, ReferenceOptions
 from .ray_bounds import leaf_entry, ray_entry, regular, regular_bounds
+from .tree import newton_region
 
 # the certified search of one ray (for _settle), its output row and heap row widths
 _certified_ray = ref._trace_ray
@@ -59,8 +60,9 @@ RETRY_ITERATIONS = 3
 SINGULAR_RETRY_DEPTH = 2
 #: Most sub-parts one retry encloses (a bound on the work of any single leaf visit).
 RETRY_BUDGET = 64
-#: How far (in leaf widths) Newton's iterate may leave its leaf before it is drawn back.
-MARGIN = 0.5
+#: How far (in leaf widths) Newton's iterate may leave its leaf before it is drawn back
+#: (:data:`core.config.NEWTON_MARGIN`, which the tree's ``reach`` is computed for).
+MARGIN = NEWTON_MARGIN
 
 #: Rays of a tile whose shared origin lets one walk of the upper tree serve them all
 #: (:func:`_tile_leaves`); the most leaves such a walk may collect before the tile's rays
@@ -130,7 +132,7 @@ def _enter(dirs, slabs, i, o0, o1, o2, d0, d1, d2, pad):
             return math.inf, -math.inf
         mo = m0 * o0 + m1 * o1 + m2 * o2
         md = m0 * d0 + m1 * d1 + m2 * d2
-        e = pad * (abs(mo) + abs(lo) + abs(hi)) + 1e-300
+        e = pad * (abs(mo) + abs(lo) + abs(hi)) + TINY
         lo -= e
         hi += e
         t0, t1 = _clip(lo - mo, hi - mo, md, t0, t1)
@@ -157,7 +159,7 @@ def _start(s0, s1, s2, a0, a1, a2, b0, b1, b2, u0, v0, o0, o1, o2, d0, d1, d2):
     c0, c1, c2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0
     det = -(a0 * c0 + a1 * c1 + a2 * c2)
     scale = (abs(a0) + abs(a1) + abs(a2)) * (abs(b0) + abs(b1) + abs(b2))
-    if not abs(det) > 1e-14 * scale:
+    if not abs(det) > START_PARALLEL * scale:
         return u0, v0, -(r0 * d0 + r1 * d1 + r2 * d2)
     e0, e1, e2 = a1 * r2 - a2 * r1, a2 * r0 - a0 * r2, a0 * r1 - a1 * r0
     da = -(r0 * c0 + r1 * c1 + r2 * c2) / det
@@ -170,6 +172,20 @@ def _start(s0, s1, s2, a0, a1, a2, b0, b1, b2, u0, v0, o0, o1, o2, d0, d1, d2):
 
 #: Halvings of a Newton step that left the set where the formulas are defined.
 BACKTRACKS = 30
+#: A parallelogram whose plane the ray meets at |det [s_u, s_v, -d]| below this share of
+#: |s_u|₁|s_v|₁ (d a unit-scale direction) is taken as parallel: Newton starts at its centre.
+START_PARALLEL = 1e-14
+#: A Newton matrix [s_u, s_v, -d] with |det| below this share of |s_u||s_v||d| is singular to
+#: working precision (a pole, a ray in the tangent plane): the step is a damped least-squares
+#: one with λ = DAMPING·trace(JᵀJ) instead.
+STEP_SINGULAR = 1e-12
+DAMPING = 1e-12
+#: The rounding floor of the residual F = s − o − t d, in units of eps times the magnitudes
+#: of its terms: a residual this small is all the doubles can resolve.
+RESIDUAL_FLOOR = 8 * 2.220446049250313e-16
+#: The absolute term of every floating-point widening here: the error of a few hundred
+#: operations on subnormals (as :data:`core.ray_bounds.TINY`).
+TINY = 1e-300
 
 
 @numba.njit(inline="always", **_HOT)
@@ -225,7 +241,7 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
         res = max(abs(f0), abs(f1), abs(f2))
         if not (math.isfinite(f0) and math.isfinite(f1) and math.isfinite(f2)):
             res = math.inf          # max() drops a NaN: an undefined point is no root
-        floor = 8 * 2.220446049250313e-16 * (size + max(abs(o0), abs(o1), abs(o2))
+        floor = RESIDUAL_FLOOR * (size + max(abs(o0), abs(o1), abs(o2))
                                             + abs(t) * max(abs(d0), abs(d1), abs(d2)))
         done = res <= tol[0] * tol[1] + floor and math.isfinite(res)
         if not done and (it == max_iter or not math.isfinite(res)):
@@ -276,14 +292,14 @@ def _step(a0, a1, a2, b0, b1, b2, d0, d1, d2, r0, r1, r2):
 
     Cramer's rule; where the matrix is singular to working precision (a vanishing tangent at
     a pole, a ray in the tangent plane) the damped least-squares step
-    (JᵀJ + λI)⁻¹ Jᵀ r with λ = 1e-12 trace(JᵀJ) instead.
+    (JᵀJ + λI)⁻¹ Jᵀ r with λ = :data:`DAMPING` trace(JᵀJ) instead (:data:`STEP_SINGULAR`).
     """
     c0, c1, c2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0
     det = -(a0 * c0 + a1 * c1 + a2 * c2)
     na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     nb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
     nd = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-    if abs(det) > 1e-12 * (na * nb * nd) and math.isfinite(det):
+    if abs(det) > STEP_SINGULAR * (na * nb * nd) and math.isfinite(det):
         e0, e1, e2 = a1 * r2 - a2 * r1, a2 * r0 - a0 * r2, a0 * r1 - a1 * r0
         du = -(r0 * c0 + r1 * c1 + r2 * c2) / det
         dv = -(e0 * d0 + e1 * d1 + e2 * d2) / det
@@ -296,7 +312,7 @@ def _step(a0, a1, a2, b0, b1, b2, d0, d1, d2, r0, r1, r2):
         g01 = a0 * b0 + a1 * b1 + a2 * b2
         g02 = -(a0 * d0 + a1 * d1 + a2 * d2)
         g12 = -(b0 * d0 + b1 * d1 + b2 * d2)
-        lam = 1e-12 * (g00 + g11 + g22) + 1e-300
+        lam = DAMPING * (g00 + g11 + g22) + TINY
         g00 += lam
         g11 += lam
         g22 += lam
@@ -481,7 +497,8 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
 
 
 @numba.njit(**_HOT)
-def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre, i, t_in,
+def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre, reach, i,
+          t_in,
           t_out, o0, o1, o2, d0, d1, d2, tmin, best_t, any_hit, max_iter, tol, retry_depth, pad,
           sub, rec, trial, best, counts):
     """Leaf ``i`` for one ray whose nearest hit so far is at ``best_t``: Newton from the
@@ -494,16 +511,13 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
     # Newton may leave the leaf by MARGIN of its widths (within the surface's domain):
     # any converged root is a true hit, and every nearer root lies in a leaf that the
     # traversal still visits, so the nearest hit is found all the same.
-    hu = MARGIN * (u_hi - u_lo)
-    hv = MARGIN * (v_hi - v_lo)
-    e_lo, e_hi = max(domain[0, 0], u_lo - hu), min(domain[0, 1], u_hi + hu)
-    f_lo, f_hi = max(domain[0, 2], v_lo - hv), min(domain[0, 3], v_hi + hv)
+    e_lo, e_hi, f_lo, f_hi = newton_region(domain, i, MARGIN)
     # the leaf in the ray's own frame within its own slabs' range, from what it stores (no
     # kernel call): a leaf that holds no point of the ray before the best hit needs no Newton
     u0 = 0.5 * u_lo + 0.5 * u_hi
     v0 = 0.5 * v_lo + 0.5 * v_hi
     lo_t = max(tmin, t_in)
-    hi_t = t_out + 4.0 * _UNIT * abs(t_out) + 1e-300
+    hi_t = t_out + 4.0 * _UNIT * abs(t_out) + TINY
     if leaf_entry(centre, tangents, k, u0, v0, u_lo, u_hi, v_lo, v_hi, o0, o1, o2, d0, d1, d2,
                   lo_t, min(best_t, hi_t)) == math.inf:
         return best_t
@@ -545,8 +559,9 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
     if nearer and leaf_entry(centre, tangents, k, u0, v0, u_lo, u_hi, v_lo, v_hi, o0, o1, o2,
                              d0, d1, d2, lo_t, min(best_t, hi_t)) == math.inf:
         return best_t
-    # 3. the root found lies beside the leaf and is the only one of the widened region
-    if ok and not inside and _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2):
+    # 3. the root found lies beside the leaf and is the only one of the widened region (the
+    # derivatives over it stored by the tree: no kernel call)
+    if ok and not inside and regular(reach[k, 0:6], reach[k, 6:12], d0, d1, d2):
         return best_t
     # 4. split the leaf for this ray
     return _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi, v_lo,
@@ -556,8 +571,8 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
 
 @numba.njit(**_HOT)
 def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
-              centre, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
-              stack, tstack, sub, rec, trial, best, counts):
+              centre, reach, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit, max_iter, tol,
+              retry_depth, pad, stack, tstack, sub, rec, trial, best, counts):
     """The nearest hit of one ray (``best``, t = inf for a miss); counters added to
     ``counts``. With ``any_hit``, the first hit found in [tmin, tmax) (shadow rays)."""
     best[T] = math.inf
@@ -598,9 +613,9 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
                 stack[top], tstack[top, 0], tstack[top, 1] = c + 1, b0, b1
                 top += 1
             continue
-        new_t = _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre, i,
-                      tstack[top, 0], tstack[top, 1], o0, o1, o2, d0, d1, d2, tmin, best_t,
-                      any_hit, max_iter, tol, retry_depth, pad, sub, rec, trial, best,
+        new_t = _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
+                      reach, i, tstack[top, 0], tstack[top, 1], o0, o1, o2, d0, d1, d2, tmin,
+                      best_t, any_hit, max_iter, tol, retry_depth, pad, sub, rec, trial, best,
                       counts)
         if new_t < best_t:
             best_t = new_t
@@ -634,31 +649,31 @@ def _cone_enter(dirs, slabs, i, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad):
         x1, y1 = m1 * d_lo[1], m1 * d_hi[1]
         x2, y2 = m2 * d_lo[2], m2 * d_hi[2]
         w = (pad + 8.0 * _UNIT) * (max(abs(x0), abs(y0)) + max(abs(x1), abs(y1))
-                                   + max(abs(x2), abs(y2))) + 1e-300
+                                   + max(abs(x2), abs(y2))) + TINY
         m_lo = min(x0, y0) + min(x1, y1) + min(x2, y2) - w
         m_hi = max(x0, y0) + max(x1, y1) + max(x2, y2) + w
         mo = m0 * o0 + m1 * o1 + m2 * o2
         e = (pad * (abs(mo) + abs(lo) + abs(hi))
              + 8.0 * _UNIT * (abs(m0 * o0) + abs(m1 * o1) + abs(m2 * o2) + abs(lo) + abs(hi))
-             + 1e-300)
+             + TINY)
         top = hi + e - mo                # t·M_lo <= top
         bot = lo - e - mo                # t·M_hi >= bot
         if m_lo > 0.0:
             q = top / m_lo
-            t1 = min(t1, q + 4.0 * _UNIT * abs(q) + 1e-300)
+            t1 = min(t1, q + 4.0 * _UNIT * abs(q) + TINY)
         elif top < 0.0:
             if m_lo == 0.0:
                 return math.inf, -math.inf
             q = top / m_lo
-            t0 = max(t0, q - 4.0 * _UNIT * abs(q) - 1e-300)
+            t0 = max(t0, q - 4.0 * _UNIT * abs(q) - TINY)
         if m_hi < 0.0:
             q = bot / m_hi
-            t1 = min(t1, q + 4.0 * _UNIT * abs(q) + 1e-300)
+            t1 = min(t1, q + 4.0 * _UNIT * abs(q) + TINY)
         elif bot > 0.0:
             if m_hi == 0.0:
                 return math.inf, -math.inf
             q = bot / m_hi
-            t0 = max(t0, q - 4.0 * _UNIT * abs(q) - 1e-300)
+            t0 = max(t0, q - 4.0 * _UNIT * abs(q) - TINY)
         if not t0 <= t1:
             return math.inf, -math.inf
     return t0, t1
@@ -728,7 +743,7 @@ def _tile_slabs(dirs, slabs, leaves, n, o0, o1, o2, pad, shifted):
             lo = slabs[i, k, 0]
             hi = slabs[i, k, 1]
             mo = m0 * o0 + m1 * o1 + m2 * o2
-            e = pad * (abs(mo) + abs(lo) + abs(hi)) + 1e-300
+            e = pad * (abs(mo) + abs(lo) + abs(hi)) + TINY
             lo -= e
             hi += e
             shifted[j, 5 * k] = m0
@@ -753,7 +768,7 @@ def _enter_shifted(shifted, j, d0, d1, d2):
 
 @numba.njit(**_HOT)
 def trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
-                 leaves, entry, shifted, n, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit,
+                 reach, leaves, entry, shifted, n, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit,
                  max_iter, tol, retry_depth, pad, sub, rec, trial, best, counts):
     """:func:`trace_one` for a ray of a tile: instead of the tree, the tile's leaves
     ``leaves[:n]`` (:func:`_tile_leaves`, ordered by a lower bound ``entry`` of the t at
@@ -771,7 +786,7 @@ def trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents,
         if not (t0 <= t1 and t1 >= tmin and t0 <= best_t):
             continue
         new_t = _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
-                      leaves[j], t0, t1, o0, o1, o2, d0, d1, d2, tmin, best_t, any_hit,
+                      reach, leaves[j], t0, t1, o0, o1, o2, d0, d1, d2, tmin, best_t, any_hit,
                       max_iter, tol, retry_depth, pad, sub, rec, trial, best, counts)
         if new_t < best_t:
             best_t = new_t
@@ -867,15 +882,15 @@ _TRACE_SIG = types.void(
     POINT_FN, INTERVAL_FN, types.float64[::1],
     types.float64[:, ::1], types.float64[:, :, ::1], types.float64[:, :, ::1],
     types.int32[:, ::1], types.int32[::1], types.float64[:, ::1], types.float64[:, ::1],
-    types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1], types.float64[::1],
-    types.float64[::1], types.boolean, types.int64, types.float64[::1], types.int64,
-    types.float64, types.boolean, types.int64[::1], types.int64[::1], types.float64[:, ::1],
-    types.int64[:, ::1], types.float64[:, ::1], types.uint8[::1])
+    types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1],
+    types.float64[::1], types.float64[::1], types.boolean, types.int64, types.float64[::1],
+    types.int64, types.float64, types.boolean, types.int64[::1], types.int64[::1],
+    types.float64[:, ::1], types.int64[:, ::1], types.float64[:, ::1], types.uint8[::1])
 
 
 @numba.njit(**_HOT)
 def _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
-                tangents, centre, origins, directions, tmin, tmax, any_hit, max_iter, tol,
+                tangents, centre, reach, origins, directions, tmin, tmax, any_hit, max_iter, tol,
                 retry_depth, pad, tiles, order, r0, r1, hits, counts, loose, stack, tstack, sub,
                 rec, trial, best, cnt, leaves, entry, shifted, d_lo, d_hi):
     """Rays ``order[r0:r1]``: one walk of the tree for them all where they form a tile
@@ -905,13 +920,13 @@ def _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, a
             share = walked - 1
             cnt[NODES] = 1 + share // (r1 - r0) + (1 if q - r0 < share % (r1 - r0) else 0)
             trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents,
-                         centre, leaves, entry, shifted, listed, origins[r, 0], origins[r, 1],
-                         origins[r, 2], directions[r, 0], directions[r, 1], directions[r, 2],
-                         tmin[r], tmax[r], any_hit, max_iter, tol, retry_depth, pad, sub, rec,
-                         trial, best, cnt)
+                         centre, reach, leaves, entry, shifted, listed, origins[r, 0],
+                         origins[r, 1], origins[r, 2], directions[r, 0], directions[r, 1],
+                         directions[r, 2], tmin[r], tmax[r], any_hit, max_iter, tol,
+                         retry_depth, pad, sub, rec, trial, best, cnt)
         else:
             trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
-                      tangents, centre, origins[r, 0], origins[r, 1], origins[r, 2],
+                      tangents, centre, reach, origins[r, 0], origins[r, 1], origins[r, 2],
                       directions[r, 0], directions[r, 1], directions[r, 2], tmin[r], tmax[r],
                       any_hit, max_iter, tol, retry_depth, pad, stack, tstack, sub, rec,
                       trial, best, cnt)
@@ -930,7 +945,7 @@ GROUP = 8
 
 @njit_first_class(_TRACE_SIG, parallel=True, nogil=True, **_JIT)
 def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
-           centre, origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
+           centre, reach, origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
            tiles, order, starts, hits, counts, loose, abort):
     """All tiles ``order[starts[c]:starts[c + 1]]``, in parallel groups of :data:`GROUP`.
     Runs without the GIL; a nonzero ``abort[0]`` (set by :func:`_interruptible`) stops it
@@ -953,7 +968,7 @@ def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx
             if abort[0] != 0:
                 break
             _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
-                        tangents, centre, origins, directions, tmin, tmax, any_hit, max_iter,
+                        tangents, centre, reach, origins, directions, tmin, tmax, any_hit, max_iter,
                         tol, retry_depth, pad, tiles, order, starts[c], starts[c + 1], hits,
                         counts, loose, stack, tstack, sub, rec, trial, best, cnt, leaves, entry,
                         shifted, d_lo, d_hi)
@@ -1047,7 +1062,7 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
     p = np.ascontiguousarray(p, dtype=np.float64)
     _interruptible(_trace, n, kernels.point, kernels.interval, p, tree.domain,
                    tree.directions, tree.slabs, tree.children, tree.leaf_index, tree.approx,
-                   tree.tangents, tree.centre, o, d, lo, hi, bool(any_hit),
+                   tree.tangents, tree.centre, tree.reach, o, d, lo, hi, bool(any_hit),
                    int(options.max_iterations), tol, int(options.retry_depth),
                    float(options.slab_pad), bool(options.tiles), order, starts, hits, counts,
                    loose)

@@ -32,8 +32,8 @@ import numpy as np
 from numba import prange, types
 
 from . import enclosure as enc
-from .codegen import INTERVAL_FN, POINT_FN
-from .config import TreeOptions
+from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .config import NEWTON_MARGIN, TreeOptions
 from .interval import iadd, ihull, iintersect, imul, isub
 
 #: Node flag bits above the record's FLAG_* bits (core.enclosure): the limit that stopped it.
@@ -64,6 +64,38 @@ def _box_diagonal(rec):
         w = rec[enc.BOX + 2 * j + 1] - rec[enc.BOX + 2 * j]
         s += w * w
     return math.sqrt(s) if s == s else math.inf
+
+
+@numba.njit(inline="always", cache=True, error_model="numpy", _nrt=False)
+def newton_region(domain, i, margin):
+    """``(u_lo, u_hi, v_lo, v_hi)``: where Newton's iteration runs for leaf ``i`` — its box
+    widened by ``margin`` of its widths on every side, within the surface's domain
+    (``domain[0]``, the root's). The tracer and the tree compute it with this one function,
+    so both have the same bounds to the bit."""
+    u_lo, u_hi, v_lo, v_hi = domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3]
+    hu = margin * (u_hi - u_lo)
+    hv = margin * (v_hi - v_lo)
+    return (max(domain[0, 0], u_lo - hu), min(domain[0, 1], u_hi + hu),
+            max(domain[0, 2], v_lo - hv), min(domain[0, 3], v_hi + hv))
+
+
+@njit_first_class(types.void(INTERVAL_FN, types.float64[::1], types.float64[:, ::1],
+                             types.int64[::1], types.float64, types.float64[:, ::1]),
+                  parallel=True, **_JIT)
+def _newton_tangents(interval, p, domain, leaves, margin, out):
+    """``out[j]`` = S_u, S_v over the Newton region (:func:`newton_region`) of node
+    ``leaves[j]`` (bounds x_lo, x_hi, ... of S_u, then of S_v; entire where a formula is
+    undefined somewhere in the region)."""
+    for j in prange(len(leaves)):
+        e_lo, e_hi, f_lo, f_hi = newton_region(domain, leaves[j], margin)
+        r = interval(e_lo, e_hi, f_lo, f_hi, p)
+        for c in range(3):
+            if r[18] != 0.0:
+                out[j, 2 * c], out[j, 2 * c + 1] = -math.inf, math.inf
+                out[j, 6 + 2 * c], out[j, 7 + 2 * c] = -math.inf, math.inf
+            else:
+                out[j, 2 * c], out[j, 2 * c + 1] = r[6 * c + 2], r[6 * c + 3]
+                out[j, 6 + 2 * c], out[j, 7 + 2 * c] = r[6 * c + 4], r[6 * c + 5]
 
 
 #: build_tree's ``progress`` callback while it runs (called from the numba level loop).
@@ -445,6 +477,9 @@ class Tree:
         x_lo, x_hi, ...; entire where a formula is undefined in the leaf): with ``tangents``
         the mean value form of Eq. (2.7) along any direction, which lets the tracer exclude a
         leaf in the ray's own frame without a kernel call
+    reach : (L, 12) float64  a leaf's interval derivatives S_u, S_v over its Newton region
+        (:func:`newton_region`, laid out as ``tangents``): the tracer proves with them that a
+        root Newton found beside the leaf is the only one of the region, so none is in the leaf
     options : TreeOptions
     params : (P,) float64  the parameter values it was built for
     scale : float  the surface's size (:func:`surface_scale`)
@@ -464,6 +499,7 @@ class Tree:
     approx: np.ndarray
     tangents: np.ndarray
     centre: np.ndarray
+    reach: np.ndarray
     options: TreeOptions
     params: np.ndarray
     scale: float
@@ -489,7 +525,7 @@ class Tree:
         """Bytes held by the tree's arrays (what traversal needs)."""
         return sum(a.nbytes for a in (self.domain, self.directions, self.slabs, self.children,
                                       self.parent, self.level, self.flags, self.leaf_index,
-                                      self.approx, self.tangents, self.centre))
+                                      self.approx, self.tangents, self.centre, self.reach))
 
     def is_leaf(self) -> np.ndarray:
         return self.children[:, 0] < 0
@@ -521,7 +557,7 @@ class Tree:
                 "domain": self.domain, "origin": origin, "edges": edges,
                 "directions": self.directions, "slabs": self.slabs, "flags": self.flags,
                 "leaf_index": self.leaf_index, "approx": self.approx,
-                "tangents": self.tangents, "centre": self.centre}
+                "tangents": self.tangents, "centre": self.centre, "reach": self.reach}
 
     def limit_warnings(self) -> list[str]:
         """One readable line per limit that stopped the subdivision (empty if none)."""
@@ -596,6 +632,8 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
     for a in (tangents, centre):
         a[undefined, 0::2] = -np.inf
         a[undefined, 1::2] = np.inf
+    reach = np.empty((len(approx), 12))
+    _newton_tangents(kernels.interval, pk, domain, np.flatnonzero(leaf), NEWTON_MARGIN, reach)
     seconds = time.perf_counter() - start
     box = recs[:, enc.BOX:enc.BOX + 6].reshape(n, 3, 2)
     volumes = {"volume_parallelepiped": enc.parallelepiped_volume(dirs, bounds),
@@ -604,6 +642,7 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
                                                        box)}
     limits = {name: int(np.count_nonzero(flags & bit)) for name, bit in LIMITS.items()}
     return Tree(domain, dirs, bounds, children, parent, level, flags, leaf_index,
-                np.ascontiguousarray(approx), np.ascontiguousarray(tangents), centre, options, p,
+                np.ascontiguousarray(approx), np.ascontiguousarray(tangents), centre, reach,
+                options, p,
                 scale,
                 seconds, limits, volumes)

@@ -10,6 +10,7 @@ import pytest
 from paratrace.core import enclosure as enc
 from paratrace.core.config import TreeOptions
 from paratrace.core.scene import Surface, load_surface, sample_names
+from paratrace.core.config import NEWTON_MARGIN
 from paratrace.core.tree import LIMIT_PARTS, build_tree
 
 
@@ -66,6 +67,33 @@ def test_leaf_keeps_the_parallelogram_at_its_centre(cycloid_tree):
     np.testing.assert_array_equal(t.approx, np.concatenate([p, pu, pv], axis=1))
 
 
+def test_reach_encloses_the_derivatives_over_the_newton_region(cycloid_tree):
+    """``reach`` bounds s_u, s_v over the leaf widened by NEWTON_MARGIN of its widths within
+    the domain (where the tracer's Newton runs): points of that region sampled on a grid
+    that includes its corners, and beyond the leaf, lie inside (float evaluations, a relative
+    slack of 1e-13 for their own rounding); it is wider than the leaf's own tangents."""
+    t = cycloid_tree
+    s = load_surface("cycloid")
+    leaf = np.flatnonzero(t.children[:, 0] < 0)[::97]
+    d = t.domain[leaf]
+    root = t.domain[0]
+    hu, hv = NEWTON_MARGIN * (d[:, 1] - d[:, 0]), NEWTON_MARGIN * (d[:, 3] - d[:, 2])
+    e = np.stack([np.maximum(root[0], d[:, 0] - hu), np.minimum(root[1], d[:, 1] + hu),
+                  np.maximum(root[2], d[:, 2] - hv), np.minimum(root[3], d[:, 3] + hv)], 1)
+    reach = t.reach[t.leaf_index[leaf]].reshape(-1, 2, 3, 2)       # (leaf, u|v, xyz, lo|hi)
+    for a in np.linspace(0.0, 1.0, 5):
+        for b in np.linspace(0.0, 1.0, 5):
+            _, su, sv = s.evaluate(e[:, 0] + a * (e[:, 1] - e[:, 0]),
+                                   e[:, 2] + b * (e[:, 3] - e[:, 2]))
+            for k, g in enumerate((su, sv)):
+                lo, hi = reach[:, k, :, 0], reach[:, k, :, 1]
+                slack = 1e-13 * (np.abs(lo) + np.abs(hi) + 1.0)
+                assert np.all(lo - slack <= g) and np.all(g <= hi + slack)
+    own = t.tangents[t.leaf_index[leaf]].reshape(-1, 2, 3, 2)
+    assert np.all(reach[..., 0] <= own[..., 0]) and np.all(reach[..., 1] >= own[..., 1])
+    assert np.mean(reach[..., 1] - reach[..., 0]) > np.mean(own[..., 1] - own[..., 0])
+
+
 def test_leaves_meet_the_tolerance_or_are_negligible():
     s = load_surface("torus")
     t = build_tree(s, TreeOptions(tolerance=0.2))
@@ -104,13 +132,15 @@ def test_default_options_hit_no_limit_on_the_samples():
         assert not any(t.limits.values()), (name, t.limit_warnings())
 
 
-def test_bytes_per_part_stay_below_288():
+def test_bytes_per_part_stay_below_336():
     """256 bytes a part (issue 3's budget) plus the leaves' centre enclosures S0 (48 bytes a
     leaf, about 24 a part), which let the tracer exclude a leaf and prove a hit without a
-    kernel call (2-3x the primary rays per second)."""
+    kernel call (2-3x the primary rays per second), and their ``reach`` (96 bytes a leaf,
+    about 48 a part), which spares an interval-kernel call where Newton's root lies beside
+    the leaf."""
     for name in ("cycloid", "raindrop", "boy"):
         t = build_tree(load_surface(name))
-        assert t.nbytes / t.parts <= 288, name
+        assert t.nbytes / t.parts <= 336, name
 
 
 def test_the_structure_does_not_depend_on_the_enclosure_kind():
