@@ -25,8 +25,18 @@ import numpy as np
 def frame(camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(f, r, w)``: forward, right and true up unit vectors."""
     pos = np.asarray(camera.position, dtype=np.float64)
-    f = np.asarray(camera.look_at, dtype=np.float64) - pos
-    f /= np.linalg.norm(f)
+    look = np.asarray(camera.look_at, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        f = look - pos
+        n = np.linalg.norm(f)
+    if not math.isfinite(n):
+        # a camera 1e300 away (the framing camera of a surface 1e300 long): the squares of
+        # look_at - position overflow, so it is scaled first (elsewhere f is exactly as
+        # docs/formats.rst writes it)
+        f = 0.5 * look - 0.5 * pos
+        f /= np.max(np.abs(f))
+        n = np.linalg.norm(f)
+    f /= n
     r = np.cross(f, np.asarray(camera.up, dtype=np.float64))
     r /= np.linalg.norm(r)
     w = np.cross(r, f)
@@ -123,6 +133,28 @@ def diagonal(lo, hi) -> float:
     return 2.0 * _norm(half)
 
 
+def row_norms(x) -> np.ndarray:
+    """The Euclidean length of every row of ``x`` (n, 3) without overflow: as
+    ``np.linalg.norm`` where its squares stay finite, else computed scaled (a normal
+    ``s_u × s_v`` of 1e300 on a domain of ±1e300; ``inf`` only when the length itself
+    exceeds the largest double).
+
+    Examples
+    --------
+    >>> row_norms([[3.0, 4.0, 0.0], [3e300, 4e300, 0.0]]).tolist()
+    [5.0, 5e+300]
+    """
+    x = np.asarray(x, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        n = np.linalg.norm(x, axis=-1)
+    redo = ~np.isfinite(n) & np.all(np.isfinite(x), axis=-1)
+    if redo.any():
+        m = np.max(np.abs(x[redo]), axis=-1)
+        with np.errstate(over="ignore"):
+            n[redo] = m * np.linalg.norm(x[redo] / m[..., None], axis=-1)
+    return n
+
+
 def _norm(x) -> float:
     """The Euclidean norm of a vector, scaled so that no square overflows."""
     x = np.asarray(x, dtype=np.float64)
@@ -177,20 +209,18 @@ def framing_box(points, weights=None, cut: bool = True):
 
 def tree_samples(tree):
     """Samples of a surface for :func:`framing_box`, from its tree (:class:`core.tree.Tree`):
-    the centre and the four corners ``s0 ± h_u s_u ± h_v s_v`` of every leaf's
-    parallelogram (a plane is one leaf: its centre alone would be a point), each weighted by
-    the leaf's parameter area relative to the largest. Returns ``(points (5L, 3), weights
-    (5L,))``."""
+    the point and the four corners of every leaf's parallelogram
+    (:meth:`core.tree.Tree.parallelograms`; a plane is one leaf: its centre alone would be a
+    point), each weighted by the leaf's parameter area relative to the largest. Returns
+    ``(points (5L, 3), weights (5L,))``."""
     leaf = tree.children[:, 0] < 0
     dom = tree.domain[leaf]
-    hu = 0.5 * (dom[:, 1] - dom[:, 0])[:, None]
-    hv = 0.5 * (dom[:, 3] - dom[:, 2])[:, None]
-    ap = tree.approx[tree.leaf_index[leaf]]
-    with np.errstate(all="ignore"):
-        s0, su, sv = ap[:, 0:3], hu * ap[:, 3:6], hv * ap[:, 6:9]
-        points = np.concatenate([s0 + su + sv, s0 + su - sv, s0 - su + sv, s0 - su - sv, s0])
+    hu = 0.5 * (dom[:, 1] - dom[:, 0])
+    hv = 0.5 * (dom[:, 3] - dom[:, 2])
+    corners = tree.parallelograms()
+    points = np.concatenate([corners[:, k] for k in range(4)] + [tree.approx[:, 0:3]])
     # relative areas (only their ratios matter): no overflow on a domain of ±1e300
-    area = (hu[:, 0] / hu.max()) * (hv[:, 0] / hv.max())
+    area = (hu / hu.max()) * (hv / hv.max())
     return points, np.tile(area, 5)
 
 
@@ -199,9 +229,14 @@ def tree_box(tree):
     bounding box of its finite samples (:func:`tree_samples`) when every leaf's enclosure is
     bounded (the surface is then bounded, however steep: ``u**v`` on [0, 3]², ``sqrt(u)``),
     else :func:`framing_box` with the spikes cut (a leaf's slabs are unbounded exactly where
-    its values are: a pole, ``log`` at 0, an overflow)."""
+    its values are: a pole, ``log`` at 0, an overflow), or where a leaf is empty (its
+    formulas undefined, or its values beyond the doubles: ``exp(exp(u))`` for u > 6.56;
+    the cut keeps the whole box of a compact surface such as ``sqrt(u)`` on [-1, 1])."""
+    from .enclosure import FLAG_EMPTY
+
     leaf = tree.children[:, 0] < 0
-    unbounded = bool(np.any(np.isinf(tree.slabs[leaf])))       # NaN: an empty leaf
+    unbounded = bool(np.any(np.isinf(tree.slabs[leaf]))
+                     or np.any(tree.flags[leaf] & FLAG_EMPTY))
     return framing_box(*tree_samples(tree), cut=unbounded)
 
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import coloring as colouring
-from .camera import diagonal, framing_camera, primary_rays, tree_box
+from .camera import diagonal, framing_camera, primary_rays, row_norms, tree_box
 from .config import TraceOptions, TreeOptions
 from .intersect import COUNT_FIELDS, FAILURES, ITERATIONS, NODES, RETRIES, UNSETTLED, trace
 from .scene import Light, Scene
@@ -256,7 +256,7 @@ def _shade(prep: Prepared, o, d, t, uv, nrm, idx, pixel, per_pixel, counter, dep
     h = np.flatnonzero(hit)
     p = o[h] + t[h, None] * d[h]
     nn = nrm[h]
-    length = np.linalg.norm(nn, axis=1)
+    length = row_norms(nn)
     good = length > 0
     nn[good] /= length[good, None]
     nn[~good] = -d[h][~good]                     # a degenerate normal: face the ray
@@ -268,7 +268,7 @@ def _shade(prep: Prepared, o, d, t, uv, nrm, idx, pixel, per_pixel, counter, dep
     local = AMBIENT * base
     for light in prep.lights:
         to = np.asarray(light.position, dtype=np.float64) - p
-        dist = np.linalg.norm(to, axis=1)
+        dist = row_norms(to)
         ldir = to / np.maximum(dist, 1e-300)[:, None]
         lam = np.einsum("ij,ij->i", nn, ldir)
         lit = lam > 0
@@ -278,7 +278,7 @@ def _shade(prep: Prepared, o, d, t, uv, nrm, idx, pixel, per_pixel, counter, dep
                                 per_pixel, counter)
             lit[sel[blocked]] = False
         half = ldir - d[h]
-        half /= np.maximum(np.linalg.norm(half, axis=1), 1e-300)[:, None]
+        half /= np.maximum(row_norms(half), 1e-300)[:, None]
         spec = specular * np.maximum(np.einsum("ij,ij->i", nn, half), 0.0) ** shininess
         contrib = light.intensity * np.asarray(light.color) * (
             base * np.maximum(lam, 0.0)[:, None] + spec[:, None])
@@ -369,7 +369,7 @@ def render_pixels(prep: Prepared, pixels, width: int, height: int, samples: int,
     # the first sample's hit gives the pixel's data
     first = np.arange(0, len(d), s)
     nn = pn[first]
-    length = np.linalg.norm(nn, axis=1, keepdims=True)
+    length = row_norms(nn)[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
         nn = nn / length
     flat = (length[:, 0] == 0) | ~np.isfinite(length[:, 0])

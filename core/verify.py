@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import primary_rays
+from .camera import primary_rays, row_norms
 from .reference import HIT, MISS, UNDECIDED, ReferenceOptions, reference_trace
 from .render import bands, nearest
 from .scene import SceneError
@@ -262,13 +262,17 @@ def _normal_error(prep, ref_uv, ref_k, fast_n, fast_k, sel) -> float:
             continue
         params = prep.trees[k].params
         _, su, sv = placed.surface.kernels().evaluate(ref_uv[idx, 0], ref_uv[idx, 1], params)
-        nr = placed.transform.normal(np.cross(su, sv))
+        with np.errstate(over="ignore", invalid="ignore"):
+            nr = placed.transform.normal(np.cross(su, sv))
         nf = fast_n[idx]
-        ok = (np.linalg.norm(nr, axis=1) > 0) & (np.linalg.norm(nf, axis=1) > 0)
+        lr, lf = row_norms(nr), row_norms(nf)
+        ok = (lr > 0) & (lf > 0) & np.isfinite(lr) & np.isfinite(lf)
         if not ok.any():
             continue
-        # the angle between the lines, as atan2(|a × b|, |a · b|): accurate near 0
-        cross = np.linalg.norm(np.cross(nr[ok], nf[ok]), axis=1)
-        dot = np.abs(np.einsum("ij,ij->i", nr[ok], nf[ok]))
+        # the angle between the lines, as atan2(|a × b|, |a · b|): accurate near 0 (of the
+        # unit normals: no overflow where s_u × s_v is 1e300)
+        a, b = nr[ok] / lr[ok, None], nf[ok] / lf[ok, None]
+        cross = np.linalg.norm(np.cross(a, b), axis=1)
+        dot = np.abs(np.einsum("ij,ij->i", a, b))
         worst = max(worst, float(np.degrees(np.arctan2(cross, dot)).max()))
     return worst if math.isfinite(worst) else 180.0
