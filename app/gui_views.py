@@ -178,12 +178,7 @@ def parallelograms(tree, translate=(0.0, 0.0, 0.0)) -> pv.PolyData:
     """The leaves' approximating parallelograms ``s0 + a s_u + b s_v``, ``|a| <= h_u``,
     ``|b| <= h_v`` (the tangent planes of Sect. 2, Fig. 7 of the paper: gaps and all)."""
     leaves = np.flatnonzero(tree.leaf_index >= 0)
-    ap = tree.approx[tree.leaf_index[leaves]]
-    dom = tree.domain[leaves]
-    hu = 0.5 * (dom[:, 1] - dom[:, 0])
-    hv = 0.5 * (dom[:, 3] - dom[:, 2])
-    s0, su, sv = ap[:, 0:3], ap[:, 3:6] * hu[:, None], ap[:, 6:9] * hv[:, None]
-    corners = np.stack([s0 - su - sv, s0 + su - sv, s0 + su + sv, s0 - su + sv], axis=1)
+    corners = tree.parallelograms()
     ok = np.all(np.isfinite(corners), axis=(1, 2))
     corners = corners[ok] + np.asarray(translate, dtype=np.float64)
     n = len(corners)

@@ -46,6 +46,7 @@ from numba import types
 
 from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
 from .interval import iadd, ihull, iintersect, imul, isub
+from .rounding import MAX
 
 # -- the part record ---------------------------------------------------------------------
 #: Offsets into a record. Each interval vector is 6 numbers: x_lo, x_hi, y_lo, y_hi, z_lo, z_hi.
@@ -67,12 +68,17 @@ RECORD = 50
 FLAG_UNDEFINED = 1
 #: Some interval of the record is unbounded.
 FLAG_UNBOUNDED = 2
-#: No point of the part is defined: it holds no surface.
+#: No point of the part is defined, or every value of a coordinate lies beyond the doubles
+#: (``exp(exp(u))`` for u > 6.56, ``u*v`` far from the axes of a domain of ±1e300): it holds
+#: no surface that can be traced (README, "What you can rely on").
 FLAG_EMPTY = 4
 #: The normal at the centre vanishes: the directions are a fallback frame.
 FLAG_DEGENERATE = 8
 
 _F8 = types.float64
+#: A coordinate whose lower bound is at least this (upper bound at most minus it) lies
+#: beyond the doubles: :data:`FLAG_EMPTY`.
+_BEYOND = MAX * (1.0 - 2.0**-40)
 _ROW = types.float64[::1]
 _JIT = {"cache": True, "error_model": "numpy"}
 
@@ -81,7 +87,9 @@ _JIT = {"cache": True, "error_model": "numpy"}
 def _flags(rec, undefined):
     flags = FLAG_UNDEFINED if undefined else 0
     for k in range(BOX, BOX + 6, 2):
-        if not rec[k] <= rec[k + 1]:
+        # empty, or beyond the doubles: the bound an overflow gives, MAX rounded outward by
+        # a few ulps (no part of a surface that can be traced lies within 2^-40 of MAX)
+        if not (rec[k] <= rec[k + 1] and rec[k] < _BEYOND and rec[k + 1] > -_BEYOND):
             flags |= FLAG_EMPTY
             break
     for k in range(S0, DU):
@@ -278,6 +286,31 @@ def slabs(rec, m, mean_value, out):
         out[k, 0], out[k, 1] = extent(m[k, 0], m[k, 1], m[k, 2], rec, mean_value)
 
 
+@numba.njit(inline="always", **_JIT)
+def _corner_sums(rec, hu, hv, k):
+    """The sums of squares of :func:`corner_ratio` for the terms scaled by ``k``: the two
+    walks' corner growths, the growths halving in u or v would shrink, and the
+    parallelogram's sides."""
+    c1 = 0.0
+    c2 = 0.0
+    gu = 0.0
+    gv = 0.0
+    for j in range(3):
+        w0 = rec[S0 + 2 * j + 1] - rec[S0 + 2 * j]
+        wul = rec[SU_LINE + 2 * j + 1] - rec[SU_LINE + 2 * j]
+        wvl = rec[SV_LINE + 2 * j + 1] - rec[SV_LINE + 2 * j]
+        wu = rec[SU + 2 * j + 1] - rec[SU + 2 * j]
+        wv = rec[SV + 2 * j + 1] - rec[SV + 2 * j]
+        a = k * (w0 + hu * wul + hv * wv)
+        b = k * (w0 + hv * wvl + hu * wu)
+        c1 += a * a
+        c2 += b * b
+        gu += (k * (hu * wu)) ** 2
+        gv += (k * (hv * wv)) ** 2
+    lu = (k * hu) ** 2 * (rec[TU] ** 2 + rec[TU + 1] ** 2 + rec[TU + 2] ** 2)
+    lv = (k * hv) ** 2 * (rec[TV] ** 2 + rec[TV + 1] ** 2 + rec[TV + 2] ** 2)
+    return c1, c2, gu, gv, lu, lv
+
 @numba.njit(types.UniTuple(_F8, 4)(_ROW), **_JIT)
 def corner_ratio(rec):
     """``(ratio, corner, growth_u, growth_v)``: corner-box size against part size (Sect. 4).
@@ -294,33 +327,33 @@ def corner_ratio(rec):
         return 0.0, 0.0, 0.0, 0.0
     hu = max(-rec[DU], rec[DU + 1])
     hv = max(-rec[DV], rec[DV + 1])
-    c1 = 0.0
-    c2 = 0.0
-    gu = 0.0
-    gv = 0.0
-    for j in range(3):
-        w0 = rec[S0 + 2 * j + 1] - rec[S0 + 2 * j]
-        wul = rec[SU_LINE + 2 * j + 1] - rec[SU_LINE + 2 * j]
-        wvl = rec[SV_LINE + 2 * j + 1] - rec[SV_LINE + 2 * j]
-        wu = rec[SU + 2 * j + 1] - rec[SU + 2 * j]
-        wv = rec[SV + 2 * j + 1] - rec[SV + 2 * j]
-        a = w0 + hu * wul + hv * wv
-        b = w0 + hv * wvl + hu * wu
-        c1 += a * a
-        c2 += b * b
-        gu += (hu * wu) ** 2
-        gv += (hv * wv) ** 2
-    corner = math.sqrt(min(c1, c2))
+    c1, c2, gu, gv, lu, lv = _corner_sums(rec, hu, hv, 1.0)
+    m = 1.0
+    if not (c1 < math.inf and c2 < math.inf and lu + lv < math.inf):
+        # the squares overflow on a part 1e297 wide (a domain of ±1e300, x = 1e300 u):
+        # the same sums scaled by the largest term, which the ratio does not depend on
+        m = 0.0
+        for j in range(3):
+            w0 = rec[S0 + 2 * j + 1] - rec[S0 + 2 * j]
+            m = max(m, w0 + hu * (rec[SU_LINE + 2 * j + 1] - rec[SU_LINE + 2 * j])
+                    + hv * (rec[SV + 2 * j + 1] - rec[SV + 2 * j]),
+                    w0 + hv * (rec[SV_LINE + 2 * j + 1] - rec[SV_LINE + 2 * j])
+                    + hu * (rec[SU + 2 * j + 1] - rec[SU + 2 * j]),
+                    hu * abs(rec[TU + j]), hv * abs(rec[TV + j]))
+        if 0.0 < m < math.inf:
+            c1, c2, gu, gv, lu, lv = _corner_sums(rec, hu, hv, 1.0 / m)
+        else:
+            m = 1.0
+    corner = m * math.sqrt(min(c1, c2))
     if not corner == corner:
         corner = math.inf
-    lu = hu * hu * (rec[TU] ** 2 + rec[TU + 1] ** 2 + rec[TU + 2] ** 2)
-    lv = hv * hv * (rec[TV] ** 2 + rec[TV + 1] ** 2 + rec[TV + 2] ** 2)
-    size = 2.0 * math.sqrt(lu + lv)
+    size = 2.0 * m * math.sqrt(lu + lv)
+    gu, gv = m * math.sqrt(gu), m * math.sqrt(gv)
     if flags & (FLAG_UNDEFINED | FLAG_UNBOUNDED) or not math.isfinite(corner):
-        return math.inf, math.inf, math.sqrt(gu), math.sqrt(gv)
+        return math.inf, math.inf, gu, gv
     if not size > 0.0:
-        return (math.inf if corner > 0.0 else 0.0), corner, math.sqrt(gu), math.sqrt(gv)
-    return corner / size, corner, math.sqrt(gu), math.sqrt(gv)
+        return (math.inf if corner > 0.0 else 0.0), corner, gu, gv
+    return corner / size, corner, gu, gv
 
 
 @numba.njit(types.void(_ROW, types.float64[:, :, ::1]), **_JIT)

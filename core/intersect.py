@@ -523,7 +523,7 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
         return best_t
     u, v, t = _start(approx[k, 0], approx[k, 1], approx[k, 2], approx[k, 3],
                      approx[k, 4], approx[k, 5], approx[k, 6], approx[k, 7],
-                     approx[k, 8], u0, v0, o0, o1, o2, d0, d1, d2)
+                     approx[k, 8], approx[k, 9], approx[k, 10], o0, o1, o2, d0, d1, d2)
     ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
                         max_iter, tol, trial)
     counts[ITERATIONS] += steps
@@ -1239,7 +1239,7 @@ def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, option
         k = int(tree.leaf_index[i])
         u_lo, u_hi, v_lo, v_hi = tree.domain[i]
         ap = tree.approx[k]
-        u, v, t = _start(*ap, 0.5 * u_lo + 0.5 * u_hi, 0.5 * v_lo + 0.5 * v_hi, *o, *d)
+        u, v, t = _start(*ap, *o, *d)             # at the parallelogram's point ap[9:11]
         hu, hv = MARGIN * (u_hi - u_lo), MARGIN * (v_hi - v_lo)
         box = (max(tree.domain[0, 0], u_lo - hu), min(tree.domain[0, 1], u_hi + hu),
                max(tree.domain[0, 2], v_lo - hv), min(tree.domain[0, 3], v_hi + hv))

@@ -7,7 +7,7 @@ or while an interval is unbounded or a formula undefined somewhere in the part. 
 halved is the one whose derivative interval contributes more to the corner boxes. Every node,
 inner or leaf, keeps its parameter domain and its enclosure (Sect. 2, :mod:`core.enclosure`);
 every leaf keeps its linear approximation — the parallelogram ``s0 + a s_u + b s_v`` at its
-centre — for the start of Newton's iteration.
+centre, or at the nearest point where s is finite — for the start of Newton's iteration.
 
 After the top-down build, the bottom-up reduction cuts each parent's slabs to the hull of its
 parts' extents along the parent's own normals: "every surface part is enclosed by the union of
@@ -441,6 +441,48 @@ def _box_is_tighter(m, bounds, box):
     return v_box < v_slab
 
 
+#: Fractions of a leaf's widths: the grid of points searched for a finite Newton start where
+#: the leaf's centre is no point of the surface (a formula undefined there) or overflows.
+ANCHOR_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+def _anchor_where_not_finite(kernels, params, domain, empty, approx) -> int:
+    """Move the parallelogram of every leaf whose centre is not finite to a point where it is.
+
+    ``approx`` (L, 11) holds each leaf's s0, s_u, s_v and the point (u_a, v_a) where they
+    were taken, first its centre. Where s or a tangent is not finite there (``sqrt(u)`` at
+    u < 0 in a leaf across the edge, ``u*v`` beyond 1.8e308 in a leaf 1e297 wide of a domain
+    of ±1e300) the leaf's parallelogram, the tracer's Newton start (Sect. 4), has no finite
+    point: it is taken instead at the point of a grid of :data:`ANCHOR_FRACTIONS` over the
+    leaf nearest to its centre where s and both tangents are finite. ``empty`` leaves
+    (:data:`core.enclosure.FLAG_EMPTY`: undefined, or beyond the doubles) have no such point
+    and are left as they are. Returns the number of leaves moved.
+    """
+    bad = ~np.all(np.isfinite(approx[:, :9]), axis=1)
+    idx = np.flatnonzero(bad & ~empty)
+    if not idx.size:
+        return 0
+    f = np.asarray(ANCHOR_FRACTIONS)
+    fu, fv = (a.ravel() for a in np.meshgrid(f, f))
+    order = np.argsort(np.abs(fu - 0.5) + np.abs(fv - 0.5), kind="stable")
+    fu, fv = fu[order], fv[order]
+    d = domain[idx]
+    # (1 - f) lo + f hi: no overflow on a domain of ±1.7e308
+    u = (1.0 - fu) * d[:, 0:1] + fu * d[:, 1:2]
+    v = (1.0 - fv) * d[:, 2:3] + fv * d[:, 3:4]
+    with np.errstate(all="ignore"):
+        s, su, sv = kernels.evaluate(u, v, params)
+    ok = np.all(np.isfinite(s) & np.isfinite(su) & np.isfinite(sv), axis=2)
+    has = ok.any(axis=1)
+    j = np.argmax(ok, axis=1)[has]
+    rows = np.flatnonzero(has)
+    k = idx[has]
+    approx[k, 0:9] = np.concatenate([s[rows, j], su[rows, j], sv[rows, j]], axis=1)
+    approx[k, 9] = u[rows, j]
+    approx[k, 10] = v[rows, j]
+    return int(has.sum())
+
+
 def surface_scale(kernels, u, v, params, n: int = 33) -> float:
     """The surface's size: the diagonal of the box of its finite part
     (:func:`core.camera.framing_box`: poles and overflow cut, computed without overflow) on
@@ -469,7 +511,9 @@ class Tree:
     level : (N,) int16  depth, the root is 0
     flags : (N,) uint8  FLAG_* of :mod:`core.enclosure` and LIMIT_* of this module
     leaf_index : (N,) int32  row of ``approx`` for a leaf, -1 for an inner node
-    approx : (L, 9) float64  a leaf's parallelogram: s0, s_u, s_v at its centre
+    approx : (L, 11) float64  a leaf's parallelogram: s0, s_u, s_v at the point (u_a, v_a)
+        of columns 9 and 10, its centre (or, where s is not finite there, the nearest point
+        where it is: :func:`_anchor_where_not_finite`); the tracer's Newton start
     tangents : (L, 12) float64  a leaf's interval derivatives S_u, S_v over it (bounds
         x_lo, x_hi, y_lo, ... of S_u, then of S_v; entire where a formula is undefined):
         the tracer proves with them that a ray meets the leaf once
@@ -545,6 +589,27 @@ class Tree:
             out.append({"level": lv, "nodes": int(sel.sum()),
                         **{k: float(v[sel].sum()) for k, v in self.volumes.items()}})
         return out
+
+    def parallelograms(self) -> np.ndarray:
+        """``(L, 4, 3)``: the corners of every leaf's parallelogram ``s0 + a s_u + b s_v``
+        (``approx``, Fig. 7) over its domain, at the domain's corners (u_lo, v_lo),
+        (u_hi, v_lo), (u_hi, v_hi), (u_lo, v_hi): ``a = ±h_u``, ``b = ±h_v`` around the
+        centre, or the corners' offsets from the point where the parallelogram was taken.
+        inf or NaN where it is not finite."""
+        dom = self.domain[self.leaf_index >= 0]
+        ap = self.approx
+        hu = 0.5 * (dom[:, 1] - dom[:, 0])
+        hv = 0.5 * (dom[:, 3] - dom[:, 2])
+        centred = (ap[:, 9] == 0.5 * dom[:, 0] + 0.5 * dom[:, 1]) & \
+            (ap[:, 10] == 0.5 * dom[:, 2] + 0.5 * dom[:, 3])
+        with np.errstate(all="ignore"):
+            a = np.where(centred[:, None], np.stack([-hu, hu], axis=1),
+                         dom[:, 0:2] - ap[:, 9:10])
+            b = np.where(centred[:, None], np.stack([-hv, hv], axis=1),
+                         dom[:, 2:4] - ap[:, 10:11])
+            ia, ib = (0, 1, 1, 0), (0, 0, 1, 1)
+            return np.stack([ap[:, 0:3] + a[:, i, None] * ap[:, 3:6] + b[:, j, None] * ap[:, 6:9]
+                             for i, j in zip(ia, ib, strict=True)], axis=1)
 
     def frames(self):
         """``(origin, edges)`` of every node's enclosure (the export format of docs/formats.rst)."""
@@ -623,8 +688,12 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
     leaf = children[:, 0] < 0
     leaf_index = np.full(n, -1, np.int32)
     leaf_index[leaf] = np.arange(int(leaf.sum()), dtype=np.int32)
+    dom = domain[leaf]
     approx = np.concatenate([recs[leaf, enc.P0:enc.P0 + 3], recs[leaf, enc.TU:enc.TU + 3],
-                             recs[leaf, enc.TV:enc.TV + 3]], axis=1)
+                             recs[leaf, enc.TV:enc.TV + 3],
+                             0.5 * dom[:, 0:1] + 0.5 * dom[:, 1:2],
+                             0.5 * dom[:, 2:3] + 0.5 * dom[:, 3:4]], axis=1)
+    _anchor_where_not_finite(kernels, pk, dom, (flags[leaf] & enc.FLAG_EMPTY) != 0, approx)
     tangents = np.concatenate([recs[leaf, enc.SU:enc.SU + 6], recs[leaf, enc.SV:enc.SV + 6]],
                               axis=1)
     centre = np.ascontiguousarray(recs[leaf, enc.S0:enc.S0 + 6])

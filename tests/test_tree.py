@@ -63,8 +63,10 @@ def test_leaf_keeps_the_parallelogram_at_its_centre(cycloid_tree):
     assert np.all(t.leaf_index[leaf] == np.arange(len(leaf)))
     assert np.all(t.leaf_index[t.children[:, 0] >= 0] == -1)
     d = t.domain[leaf]
-    p, pu, pv = s.evaluate(0.5 * d[:, 0] + 0.5 * d[:, 1], 0.5 * d[:, 2] + 0.5 * d[:, 3])
-    np.testing.assert_array_equal(t.approx, np.concatenate([p, pu, pv], axis=1))
+    u0, v0 = 0.5 * d[:, 0] + 0.5 * d[:, 1], 0.5 * d[:, 2] + 0.5 * d[:, 3]
+    p, pu, pv = s.evaluate(u0, v0)
+    np.testing.assert_array_equal(t.approx, np.concatenate([p, pu, pv, u0[:, None],
+                                                            v0[:, None]], axis=1))
 
 
 def test_reach_encloses_the_derivatives_over_the_newton_region(cycloid_tree):
@@ -179,3 +181,31 @@ def test_export_frames_are_the_slab_intersections(cycloid_tree):
     lo, hi = t.slabs[ok, :, 0], t.slabs[ok, :, 1]
     slack = 1e-9 * t.scale
     assert np.all(proj >= lo - slack) and np.all(proj <= hi + slack)
+
+
+def test_parts_beyond_the_doubles_are_empty_and_not_subdivided():
+    """exp(exp(u)) overflows for u > 6.56: a part whose values all lie beyond the doubles
+    holds nothing that can be traced, so it is empty and not halved (the tree had 867 537
+    parts before, halving the overflow down to singular_width)."""
+    t = build_tree(Surface.from_formulas("u", "v", "exp(exp(u))", u=(0, 10), v=(-1, 1)))
+    assert t.parts < 50_000 and not t.limits["max_parts"]
+    leaf = t.children[:, 0] < 0
+    beyond = leaf & (t.domain[:, 0] > 6.6)
+    assert beyond.any() and np.all(t.flags[beyond] & enc.FLAG_EMPTY)
+
+
+def test_a_leaf_whose_centre_is_not_finite_keeps_a_finite_newton_start():
+    """sqrt(u - 0.3) on [-1, 1]: a leaf across u = 0.3 whose centre lies at u < 0.3 takes
+    its parallelogram (the Newton start) at a point of the leaf where s is finite, and
+    records that point; leaves with a finite centre keep it."""
+    s = Surface.from_formulas("u", "v", "sqrt(u - 0.3)", u=(-1, 1), v=(-1, 1))
+    t = build_tree(s)
+    d = t.domain[t.children[:, 0] < 0]
+    moved = (t.approx[:, 9] != 0.5 * d[:, 0] + 0.5 * d[:, 1]) | \
+        (t.approx[:, 10] != 0.5 * d[:, 2] + 0.5 * d[:, 3])
+    assert moved.any()
+    a = t.approx[moved]
+    assert np.all(np.isfinite(a)) and np.all(a[:, 9] >= 0.3)
+    assert np.all((d[moved, 0] <= a[:, 9]) & (a[:, 9] <= d[moved, 1]))
+    p, pu, pv = s.evaluate(a[:, 9], a[:, 10])
+    np.testing.assert_array_equal(a[:, :9], np.concatenate([p, pu, pv], axis=1))
