@@ -876,6 +876,11 @@ def cmd_render(args) -> int:
               "the one drawn is not ruled out for them (beside a singular line or a "
               "tangency, neither the retries nor the certified search decided)",
               file=sys.stderr)
+    if st.get("primary_rays") and not st.get("hits"):
+        print("paratrace: warning: no primary ray hit a surface: the picture is the background "
+              "alone (the camera misses the surface, or it is thinner than a pixel, as "
+              "x = 1e300*u on [-1, 1]; `paratrace verify` says which rays are proven misses)",
+              file=sys.stderr)
     if not args.quiet:
         print(f"{scene.name}: {width}x{height}x{samples}, {st['rays']} rays "
               f"({st['primary_rays']} primary, {st['shadow_rays']} shadow, "

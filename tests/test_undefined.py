@@ -110,34 +110,58 @@ def test_pow_of_a_negative_base_is_undefined_even_at_an_integer_exponent():
         assert np.all(np.isnan(s.evaluate(u0, np.ones(3))[0][:, 2]))
 
 
-#: Why the ±1e300 domain still gives a blank picture (issue 11, open).
-HUGE_DOMAIN = ("issue 11, open: on the ±1e300 domain of z = u*v the tree stops at max_parts "
-               "(1e6 parts) with leaves 2e297 wide; the framed finite part near the origin "
-               "lies inside leaves whose centre value overflows (z = u0*v0 = inf), so Newton "
-               "has no finite start and every ray fails with 0 steps (24x18: 0 hits, 5e6 "
-               "failed runs). Needs subdivision that follows the finite part (or the view), "
-               "not a tracer fix")
+def test_a_huge_domain_gives_finite_rays_and_a_picture():
+    """x = u, y = v, z = u*v over +-1e300 (z overflows beyond the axes): the automatic
+    camera is finite, render gives a picture with hits (the planes x ~ 0 and y ~ 0 that
+    the surface looks like at its own scale), without numpy warnings, and reports the rays
+    it could not settle; verify finds 0 missed, 0 false hits, 0 wrong depths and says
+    "inconclusive" (the reference cannot prove a root at that scale). Failed before with a
+    blank picture: the tree stopped at max_parts (1e6) with every leaf's centre
+    overflowing (z = u0*v0 = inf), so no leaf had a finite Newton start and the framing box
+    had no finite sample; now the parts beyond the doubles are empty (20 287 parts) and a
+    leaf starts Newton where s is finite (core.tree._anchor_where_not_finite)."""
+    s = Surface.from_formulas("u", "v", "u*v", u=(-1e300, 1e300), v=(-1e300, 1e300),
+                              name="huge domain")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        prep = auto(s)
+        assert np.all(np.isfinite(prep.camera.position)) and math.isfinite(prep.size)
+        assert prep.trees[0].parts < 100_000
+        img = render(prep, 24, 18)
+        r = verify(prep, 24, 18)
+    print({k: r[k] for k in ("hits", "missed", "false_hits", "wrong_depth", "undecided")},
+          (img.surface_index >= 0).sum(), img.stats["unsettled_rays"])
+    assert (img.surface_index >= 0).sum() > 0, "a blank picture"
+    # (not asserted: that s is finite at every hit's (u, v). Newton's tolerance is 1e-12 of
+    # the surface's size, 2.8e288 here, and its free refinement step can move v by that much
+    # off the axis, to where u*v overflows: core/intersect.py, left to its owner)
+    assert (r["missed"], r["false_hits"], r["wrong_depth"]) == (0, 0, 0), r["pixels"]
+    assert r["verdict"] == "inconclusive" and not r["passed"]
 
-@pytest.mark.xfail(strict=True, reason=HUGE_DOMAIN)
-def test_a_huge_domain_gives_finite_rays_and_a_verdict():
-    """x = u, y = v, z = u*v over +-1e300 (z overflows beyond the axes) and x = 1e300*u:
-    the automatic camera is finite, verify ends with a verdict (no traceback: the rays are
-    finite) and render gives a picture with hits (not a blank one), without numpy warnings.
-    The hits need ``framing_finite_part.diff`` and ``surface_scale_finite_part.diff``
-    (the scene's size overflowed to inf)."""
-    for s in (Surface.from_formulas("u", "v", "u*v", u=(-1e300, 1e300), v=(-1e300, 1e300),
-                                    name="huge domain"),
-              Surface.from_formulas("1e300*u", "v", "u*v", u=(-1, 1), v=(-1, 1),
-                                    name="x = 1e300 u")):
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", RuntimeWarning)
-            prep = auto(s)
-            assert np.all(np.isfinite(prep.camera.position)) and math.isfinite(prep.size)
-            r = verify(prep, 24, 18)
-            assert r["verdict"] in ("passed", "failed", "inconclusive")
-            assert (r["missed"], r["false_hits"]) == (0, 0), r["pixels"]
-            img = render(prep, 24, 18)
-        assert (img.surface_index >= 0).sum() > 0, "a blank picture"
+
+def test_a_needle_1e300_long_is_framed_whole_and_verified(tmp_path, capsys):
+    """x = 1e300*u, y = v, z = u*v on [-1, 1]^2: a ribbon 2e300 long and 2 wide. The
+    automatic camera frames it whole (the tracer's and verify's accuracy are relative to the
+    surface's size, so a close-up of a piece of it would not be resolved), its rays are
+    finite (before: the camera's forward vector overflowed, ``verify`` ended with "rays
+    are not finite" and the ribbon's tree was 1024 singular leaves from overflowing
+    squares in the corner ratio), verify proves every ray a miss (passed, none undecided)
+    and ``render`` warns in one line that no ray hit the surface (exit 0, not a silent
+    blank picture)."""
+    s = Surface.from_formulas("1e300*u", "v", "u*v", u=(-1, 1), v=(-1, 1), name="needle")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        prep = auto(s)
+        assert prep.trees[0].limits["singular_width"] == 0
+        r = verify(prep, 24, 18)
+    assert r["verdict"] == "passed" and (r["hits"], r["undecided"]) == (0, 0)
+    path = tmp_path / "needle.toml"
+    path.write_text('name = "needle"\nx = "1e300*u"\ny = "v"\nz = "u*v"\nu = [-1, 1]\n'
+                    'v = [-1, 1]\n')
+    assert main(["render", str(path), "-o", str(tmp_path / "n.png"), "--size", "24x18",
+                 "--quiet"]) == 0
+    said = [line for line in capsys.readouterr().err.splitlines() if "no primary ray" in line]
+    assert len(said) == 1, said
 
 
 @pytest.mark.parametrize("case", PIPELINE, ids=lambda c: c[2])
@@ -214,7 +238,6 @@ def test_the_automatic_camera_frames_the_finite_part():
 
 # -- values beyond float32 ----------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason=HUGE_DOMAIN)
 def test_values_beyond_float32_are_stored_as_the_largest_float32_with_a_warning(tmp_path,
                                                                                 capsys):
     """An EXR of the +-1e300 domain: the hits' uv (and depths) beyond float32 are stored as
