@@ -77,6 +77,27 @@ def pov_vector(p) -> str:
     return f"<{float(p[0])!r}, {float(p[2])!r}, {float(p[1])!r}>"
 
 
+#: Our (x, y, z) as POV-Ray's (x, z, y): the swap that :func:`pov_vector` makes.
+_SWAP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+
+
+def pov_matrix(transform) -> str:
+    """A placement ``p ↦ A·p + b`` (:class:`core.transform.Transform`) as POV-Ray's
+    ``matrix <…>`` in its swapped axes: M = S·A·S and S·b, written row-vector style
+    (POV-Ray's ``x' = M00 x + M10 y + M20 z + M30``, so its value (i, j) is M[j, i]).
+
+    Examples
+    --------
+    >>> from paratrace.core.transform import Transform, euler
+    >>> pov_matrix(Transform.compose(translate=(1, 2, 3)))
+    'matrix <1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 3.0, 2.0>'
+    """
+    m = _SWAP @ np.asarray(transform.linear, dtype=np.float64) @ _SWAP
+    b = _SWAP @ np.asarray(transform.offset, dtype=np.float64)
+    vals = [m[j, i] for i in range(3) for j in range(3)] + list(b)
+    return "matrix <" + ", ".join(repr(float(v)) for v in vals) + ">"
+
+
 def _number(x: float) -> str:
     if not math.isfinite(x):
         raise PovrayError(f"a constant {x!r} has no POV-Ray literal")
@@ -143,9 +164,9 @@ def depth_range(prep) -> float:
     far = 0.0
     for placed, tree in zip(prep.scene.surfaces, prep.trees, strict=True):
         lo, hi, _ = _leaf_bounds(tree)
-        t = np.asarray(placed.translate, dtype=np.float64)
+        tr = placed.transform
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                            for z in (lo[2], hi[2])]) + t
+                            for z in (lo[2], hi[2])]) @ np.asarray(tr.linear).T + tr.offset
         far = max(far, float(np.linalg.norm(corners - pos, axis=1).max()))
     return 1.01 * far + 1e-9
 
@@ -195,7 +216,7 @@ parametric {{
   max_gradient {1.0001 * grad!r}
   accuracy {accuracy!r}
   precompute {PRECOMPUTE} x, y, z
-  translate {pov_vector(placed.translate)}
+  {pov_matrix(placed.transform)}
   texture {{ Depth }}
 }}
 """)

@@ -102,3 +102,25 @@ def test_without_povray_tradeoff_says_so_in_one_line(tmp_path, monkeypatch, caps
     err = [ln for ln in capsys.readouterr().err.splitlines() if "povray" in ln.lower()]
     assert err == ["paratrace: note: povray is not installed (Debian: apt-get install "
                    "povray): no POV-Ray points on the axes"]
+
+
+@needs_povray
+def test_a_rotated_and_scaled_surface_stands_in_povray_where_paratrace_traces_it(tmp_path):
+    """A torus scaled per axis, rotated and shifted: POV-Ray's picture (its ``matrix``) and
+    paratrace's agree pixel by pixel, up to a few silhouette pixels and POV-Ray's accuracy.
+    With the shift alone (as before) the two pictures share almost no hit pixels."""
+    from paratrace.core.render import render
+    from paratrace.core.scene import load_scene
+    path = tmp_path / "placed.toml"
+    path.write_text('[[surface]]\nfile = "torus"\nscale = [1.0, 2.0, 0.5]\n'
+                    'rotate = [60, 1, 0, 0]\ntranslate = [0.5, -0.3, 0.2]\n')
+    prep = prepare(load_scene(path))
+    w, h = 40, 30
+    got = povray.run(povray.scene_text(prep, w, h, 1e-3), w, h)
+    pov = povray.depths(got.rgb, povray.depth_range(prep))
+    ours = render(prep, w, h).depth
+    a, b = np.isfinite(pov), np.isfinite(ours)
+    assert b.sum() > 0.08 * w * h
+    assert (a != b).sum() <= 0.03 * w * h, ((a != b).sum(), a.sum(), b.sum())
+    both = a & b
+    assert np.median(np.abs(pov[both] - ours[both])) < 1e-2 * prep.size
