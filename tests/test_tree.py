@@ -8,9 +8,8 @@ options do, and the memory per part.
 import numpy as np
 import pytest
 from paratrace.core import enclosure as enc
-from paratrace.core.config import TreeOptions
+from paratrace.core.config import NEWTON_MARGIN, TreeOptions
 from paratrace.core.scene import Surface, load_surface, sample_names
-from paratrace.core.config import NEWTON_MARGIN
 from paratrace.core.tree import LIMIT_PARTS, build_tree
 
 
