@@ -513,13 +513,18 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
     # traversal still visits, so the nearest hit is found all the same.
     e_lo, e_hi, f_lo, f_hi = newton_region(domain, i, MARGIN)
     # the leaf in the ray's own frame within its own slabs' range, from what it stores (no
-    # kernel call): a leaf that holds no point of the ray before the best hit needs no Newton
+    # kernel call): a leaf that holds no point of the ray before the best hit needs no Newton.
+    # Where the leaf's slabs are its parallelepiped's this almost never excludes more than
+    # the slab test did (0.01 leaves per hit ray on the torus, for 1.3 entered) and is
+    # skipped; where the node kept its axis box (dirs = I) the leaf's parallelogram in the
+    # ray's frame is the tighter test.
     u0 = 0.5 * u_lo + 0.5 * u_hi
     v0 = 0.5 * v_lo + 0.5 * v_hi
     lo_t = max(tmin, t_in)
     hi_t = t_out + 4.0 * _UNIT * abs(t_out) + TINY
-    if leaf_entry(centre, tangents, k, u0, v0, u_lo, u_hi, v_lo, v_hi, o0, o1, o2, d0, d1, d2,
-                  lo_t, min(best_t, hi_t)) == math.inf:
+    boxed = dirs[i, 0, 0] == 1.0 and dirs[i, 1, 1] == 1.0 and dirs[i, 2, 2] == 1.0
+    if boxed and leaf_entry(centre, tangents, k, u0, v0, u_lo, u_hi, v_lo, v_hi, o0, o1, o2,
+                            d0, d1, d2, lo_t, min(best_t, hi_t)) == math.inf:
         return best_t
     u, v, t = _start(approx[k, 0], approx[k, 1], approx[k, 2], approx[k, 3],
                      approx[k, 4], approx[k, 5], approx[k, 6], approx[k, 7],
