@@ -22,7 +22,7 @@ import numpy as np
 import pyvista as pv
 
 from ..core import enclosure as enc
-from .gui_views import axis_boxes, finite_frames, hexahedra, part_patch
+from .gui_views import finite_frames, hexahedra, part_patch, placed_boxes, placement
 
 
 def _scaled(d: float, rec: np.ndarray, at: int) -> np.ndarray:
@@ -83,18 +83,18 @@ def part_construction(surface, domain, params=None, translate=(0.0, 0.0, 0.0),
     values = surface._values(params) if params is not None else surface.param_values
     e = enc.enclose_part(kernels, (domain[0], domain[1]), (domain[2], domain[3]), values,
                          enclosure)
-    shift = np.asarray(translate, dtype=np.float64)
-    shift6 = np.repeat(shift, 2).reshape(3, 2)
+    tr = placement(translate)
     rec = e.record
-    ends = line_end_boxes(rec) + shift6
-    corners = e.corners + shift6
+    ends = line_end_boxes(rec)
+    corners = e.corners
     ok_ends = np.all(np.isfinite(ends), axis=(1, 2))
     ok_corners = np.all(np.isfinite(corners), axis=(1, 2))
-    line_boxes = axis_boxes(ends[ok_ends], {"which": np.flatnonzero(ok_ends)})
-    corner_grid = axis_boxes(corners[ok_corners], {"which": np.flatnonzero(ok_corners)})
+    line_boxes = placed_boxes(ends[ok_ends], tr, {"which": np.flatnonzero(ok_ends)})
+    corner_grid = placed_boxes(corners[ok_corners], tr, {"which": np.flatnonzero(ok_corners)})
     origin, edges = e.frame()
-    origin = np.asarray(origin).reshape(1, 3) + shift
-    edges = np.asarray(edges).reshape(1, 3, 3)
+    with np.errstate(all="ignore"):
+        origin = tr.point(np.asarray(origin).reshape(1, 3))
+        edges = tr.vector(np.asarray(edges).reshape(1, 3, 3))
     pp = hexahedra(origin, edges) if finite_frames(origin, edges)[0] else None
     u0, v0 = 0.5 * (domain[0] + domain[1]), 0.5 * (domain[2] + domain[3])
     t = np.linspace(0.0, 1.0, 33)
@@ -102,10 +102,11 @@ def part_construction(surface, domain, params=None, translate=(0.0, 0.0, 0.0),
     vv = np.concatenate([np.full_like(t, v0), domain[2] + t * (domain[3] - domain[2])])
     with np.errstate(all="ignore"):
         pts, _, _ = surface.evaluate(uu, vv, params)
-    pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3) + shift
+    with np.errstate(all="ignore"):
+        pts = tr.point(np.asarray(pts, dtype=np.float64).reshape(-1, 3))
     lines = pv.MultipleLines(pts[:33]) + pv.MultipleLines(pts[33:]) \
         if np.all(np.isfinite(pts)) else pv.PolyData()
-    patch = part_patch(surface, domain, params, translate)
+    patch = part_patch(surface, domain, params, tr)
     box_vol = e.box_volume
     vol = e.volume
     gain = f"; axis box / {enclosure} volume {box_vol / vol:.3g}" \
@@ -158,10 +159,11 @@ def _node_grid(trees_frames, ids_per_surface) -> pv.UnstructuredGrid:
 def ray_geometry(paths, trees_frames, surfaces, params, translates, origin, direction,
                  far: float, label: str = "ray") -> RayGeometry:
     """Geometry of one ray from the :func:`core.intersect.trace_path` result of every
-    surface (``paths[k]``, traced from ``origin - translates[k]``).
+    surface (``paths[k]``, traced in the surface's frame: the ray taken there by
+    ``translates[k]``, a :class:`core.transform.Transform` or a translation).
 
     ``trees_frames[k]`` is ``(origin, edges, drawable)`` of tree k's enclosures, already
-    translated; ``far`` is how long the ray is drawn when it misses.
+    placed; ``far`` is how long the ray is drawn when it misses.
     """
     origin = np.asarray(origin, dtype=np.float64)
     direction = np.asarray(direction, dtype=np.float64)
@@ -180,7 +182,8 @@ def ray_geometry(paths, trees_frames, surfaces, params, translates, origin, dire
             uvt = np.asarray(leaf["path"], dtype=np.float64).reshape(-1, 3)
             with np.errstate(all="ignore"):
                 s, _, _ = surfaces[k].evaluate(uvt[:, 0], uvt[:, 1], params[k])
-            s = np.asarray(s, dtype=np.float64).reshape(-1, 3) + translates[k]
+                s = placement(translates[k]).point(
+                    np.asarray(s, dtype=np.float64).reshape(-1, 3))
             ok = np.all(np.isfinite(s), axis=1)
             points.append(s[ok])
             steps.append(np.arange(len(uvt))[ok])

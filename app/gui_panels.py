@@ -168,7 +168,7 @@ class SceneView:
             self.pl.remove_actor(f"surface:{k}", render=False)
         scene = self.app.scene
         for k, placed in enumerate(scene.surfaces):
-            mesh = surface_preview(placed.surface, placed.params or None, placed.translate)
+            mesh = surface_preview(placed.surface, placed.params or None, placed.transform)
             actor = self.pl.add_mesh(mesh, color=placed.color, smooth_shading=True,
                                      specular=0.25, name=f"surface:{k}", reset_camera=False,
                                      pickable=False, render=False,
@@ -237,7 +237,7 @@ class SceneView:
         if not self.app.show_parallelograms:
             self.pl.remove_actor("parallelograms", render=False)
         else:
-            meshes = [parallelograms(t, p.translate)
+            meshes = [parallelograms(t, p.transform)
                       for t, p in zip(self.app.prep.trees, self.app.scene.surfaces,
                                       strict=True)]
             mesh = meshes[0] if len(meshes) == 1 else pv.merge(meshes)

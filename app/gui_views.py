@@ -22,6 +22,7 @@ import numpy as np
 import pyvista as pv
 
 from ..core.scene import Camera
+from ..core.transform import Transform
 
 #: The corners of the unit cube in VTK's hexahedron order: point k is
 #: ``origin + a e1 + b e2 + c e3`` with ``(a, b, c) = HEX_CORNERS[k]``.
@@ -58,6 +59,24 @@ def axis_boxes(bounds, cell_data: dict | None = None) -> pv.UnstructuredGrid:
     return hexahedra(lo, edges, cell_data)
 
 
+def placement(where) -> Transform:
+    """A surface's placement in the scene as a :class:`core.transform.Transform`: ``where``
+    is one already (``Placed.transform``: scale, rotation, matrix) or a translation (3,)."""
+    if isinstance(where, Transform):
+        return where
+    return Transform.compose(translate=tuple(float(x) for x in np.asarray(where).reshape(3)))
+
+
+def placed_boxes(bounds, where, cell_data: dict | None = None) -> pv.UnstructuredGrid:
+    """Axis boxes of a surface's frame (``bounds`` as :func:`axis_boxes`) where the surface
+    stands in the scene: under a rotation or scale they are parallelepipeds."""
+    tr = placement(where)
+    bounds = np.asarray(bounds, dtype=np.float64).reshape(-1, 3, 2)
+    width = bounds[:, :, 1] - bounds[:, :, 0]
+    edges = width[:, :, None] * np.eye(3)[None]
+    return hexahedra(tr.point(bounds[:, :, 0]), tr.vector(edges), cell_data)
+
+
 def finite_frames(origin, edges) -> np.ndarray:
     """Which frames are drawable: the finite ones (unbounded or empty parts give non-finite
     numbers, docs/formats.rst "Contracts")."""
@@ -76,19 +95,21 @@ class LevelBoxes:
     the placed surface), ``level``, and ``tightness`` (the axis box's volume over the
     enclosure's: how much the parallelepiped gains, Sect. 2).
 
-    ``frames[k]`` is ``(origin, edges, drawable)`` of every node of tree k, translated.
+    ``frames[k]`` is ``(origin, edges, drawable)`` of every node of tree k, placed in the
+    scene (``placements[k]``: a :class:`core.transform.Transform` or a translation).
     """
 
-    def __init__(self, trees, translates):
+    def __init__(self, trees, placements):
         self.trees = list(trees)
-        self.translates = [np.asarray(t, dtype=np.float64) for t in translates]
+        self.placements = [placement(p) for p in placements]
         self.depth = max(t.depth for t in self.trees)
         self.frames = []
         self._tightness = []
-        for tree, shift in zip(self.trees, self.translates, strict=True):
+        for tree, tr in zip(self.trees, self.placements, strict=True):
             origin, edges = tree.frames()
             ok = finite_frames(origin, edges)
-            self.frames.append((origin + shift, edges, ok))
+            with np.errstate(all="ignore"):
+                self.frames.append((tr.point(origin), tr.vector(edges), ok))
             box = tree.volumes["volume_box"]
             pp = tree.volumes["volume_parallelepiped"]
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -139,14 +160,16 @@ def surface_preview(surface, params=None, translate=(0.0, 0.0, 0.0),
                     resolution: int = 96) -> pv.DataSet:
     """The surface tessellated on a ``resolution``² grid of (u, v), for orientation only:
     a :class:`pyvista.StructuredGrid` with ``u`` and ``v`` point arrays (points where a
-    formula is undefined are dropped)."""
+    formula is undefined are dropped), placed by ``translate`` (a translation or a
+    :class:`core.transform.Transform`, :func:`placement`)."""
     u = np.linspace(surface.u[0], surface.u[1], resolution)
     v = np.linspace(surface.v[0], surface.v[1], resolution)
     uu, vv = np.meshgrid(u, v, indexing="ij")
     with np.errstate(all="ignore"):
         points, _, _ = surface.evaluate(uu, vv, params)
     points = np.asarray(points, dtype=np.float64).reshape(resolution, resolution, 3)
-    points = points + np.asarray(translate, dtype=np.float64)
+    with np.errstate(all="ignore"):
+        points = placement(translate).point(points)
     finite = np.all(np.isfinite(points), axis=2)
     safe = np.where(finite[..., None], points, 0.0)
     grid = pv.StructuredGrid(safe[..., 0], safe[..., 1], safe[..., 2])
@@ -180,7 +203,7 @@ def parallelograms(tree, translate=(0.0, 0.0, 0.0)) -> pv.PolyData:
     leaves = np.flatnonzero(tree.leaf_index >= 0)
     corners = tree.parallelograms()
     ok = np.all(np.isfinite(corners), axis=(1, 2))
-    corners = corners[ok] + np.asarray(translate, dtype=np.float64)
+    corners = placement(translate).point(corners[ok])
     n = len(corners)
     faces = np.hstack([np.full((n, 1), 4), np.arange(4 * n).reshape(n, 4)]).ravel()
     poly = pv.PolyData(corners.reshape(-1, 3), faces=faces)

@@ -32,7 +32,7 @@ import pyvista as pv
 from ..core import mesh as core_mesh
 from ..core.scene import Scene, Surface
 from .files import atomic_path
-from .gui_views import surface_preview
+from .gui_views import placement, surface_preview
 
 #: The file formats of :func:`write_mesh`, by suffix.
 FORMATS = (".vtp", ".vtk", ".ply", ".obj", ".stl", ".glb")
@@ -66,8 +66,9 @@ def adaptive_mesh(surface: Surface, max_error: float, params=None, tree=None,
         Parameter values; default the surface's own.
     tree : core.tree.Tree, optional
         A tree of the surface whose halvings the cells follow.
-    translate : (3,) float
-        Added to every point.
+    translate : (3,) float or core.transform.Transform
+        The surface's placement in the scene (``Placed.transform``); ``max_error`` is then a
+        distance in the scene (the frame's tolerance divided by the map's largest stretch).
 
     Returns
     -------
@@ -75,11 +76,13 @@ def adaptive_mesh(surface: Surface, max_error: float, params=None, tree=None,
         Field data: ``max_error`` (asked), ``error_bound`` (the largest proven cell bound),
         ``unproven_cells`` (cells left above ``max_error`` at a limit, normally 0).
     """
-    m = core_mesh.tessellate(surface, max_error, params, tree)
-    poly = polydata(m.points + np.asarray(translate, dtype=np.float64), m.uv, m.normals,
-                    m.triangles)
+    tr = placement(translate)
+    stretch = tr.scale_factor
+    m = core_mesh.tessellate(surface, max_error / stretch, params, tree)
+    points, normals = _placed(tr, m.points, m.normals)
+    poly = polydata(points, m.uv, normals, m.triangles)
     poly.field_data["max_error"] = [float(max_error)]
-    poly.field_data["error_bound"] = [m.bound_max]
+    poly.field_data["error_bound"] = [m.bound_max * stretch]
     poly.field_data["unproven_cells"] = [m.unproven]
     return poly
 
@@ -95,7 +98,21 @@ def grid_mesh(surface: Surface, n: int, params=None,
     v = np.asarray(tri.point_data["v"])
     faces = tri.faces.reshape(-1, 4)[:, 1:]
     points, uv, normals, faces = core_mesh.points_normals(surface, u, v, faces, params)
-    return polydata(points + np.asarray(translate, dtype=np.float64), uv, normals, faces)
+    # the preview was placed; the points and normals here are of the surface's frame
+    points, normals = _placed(placement(translate), points, normals)
+    return polydata(points, uv, normals, faces)
+
+
+def _placed(tr, points, normals):
+    """Points and unit normals of the surface's frame where the surface stands in the scene
+    (:class:`core.transform.Transform`: A·p + b, and A⁻ᵀ·n renormalised)."""
+    points = tr.point(points)
+    if tr.is_shift:
+        return points, normals
+    n = tr.normal(normals)
+    with np.errstate(all="ignore"):
+        n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+    return points, n
 
 
 def scene_mesh(scene: Scene, max_error: float | None = None, grid: int | None = None,
@@ -107,10 +124,10 @@ def scene_mesh(scene: Scene, max_error: float | None = None, grid: int | None = 
     for k, placed in enumerate(scene.surfaces):
         params = placed.params or None
         if grid is not None:
-            poly = grid_mesh(placed.surface, grid, params, placed.translate)
+            poly = grid_mesh(placed.surface, grid, params, placed.transform)
         else:
             tree = trees[k] if trees is not None else None
-            poly = adaptive_mesh(placed.surface, max_error, params, tree, placed.translate)
+            poly = adaptive_mesh(placed.surface, max_error, params, tree, placed.transform)
         poly.cell_data["surface"] = np.full(poly.n_cells, k, np.int64)
         parts.append(poly)
     if len(parts) == 1:

@@ -221,7 +221,7 @@ class Model:
         self._verify_due = True
         self._scene_from(scene_name)
         self.prep = prepare(self.scene, self.tree_options, self.trace_options)
-        self.boxes = LevelBoxes(self.prep.trees, [p.translate for p in self.scene.surfaces])
+        self.boxes = LevelBoxes(self.prep.trees, [p.transform for p in self.scene.surfaces])
         self.level = self._default_level() if level is None else self._clamp_level(level)
 
     # -- what a face provides (a bare model: the scene's own camera, a 4:3 view) ------------
@@ -344,7 +344,7 @@ class Model:
         """Build the trees again (options or parameters changed) and redraw everything."""
         start = time.perf_counter()
         self.prep = prepare(self.scene, self.tree_options, self.trace_options)
-        self.boxes = LevelBoxes(self.prep.trees, [p.translate for p in self.scene.surfaces])
+        self.boxes = LevelBoxes(self.prep.trees, [p.transform for p in self.scene.surfaces])
         self.level = self._clamp_level(self.level)
         self._show_control("level", self.level)
         self.timings["rebuild"] = time.perf_counter() - start
@@ -498,7 +498,7 @@ class Model:
             self.scene, self.scene_name, self._scene_color_by = old
             return self.report(err)
         self._clear_error()
-        self.boxes = LevelBoxes(self.prep.trees, [p.translate for p in self.scene.surfaces])
+        self.boxes = LevelBoxes(self.prep.trees, [p.transform for p in self.scene.surfaces])
         self.level = self._default_level()
         self._show_control("level", self.level)
         self._show_control("color_by", self.shown_color_by())
@@ -629,7 +629,7 @@ class Model:
         tree = self.prep.trees[k]
         placed = self.scene.surfaces[k]
         c = part_construction(placed.surface, tree.domain[node], placed.params or None,
-                              placed.translate, self.tree_options.enclosure,
+                              placed.transform, self.tree_options.enclosure,
                               label=f"part {node} (level {tree.level[node]})")
         self.selection = ("part", k, node)
         self.construction, self.ray = c, None
@@ -654,13 +654,15 @@ class Model:
         paths = []
         for tree, kern, placed in zip(self.prep.trees, self.prep.kernels, self.scene.surfaces,
                                       strict=True):
-            shift = np.asarray(placed.translate, dtype=np.float64)
-            paths.append(trace_path(tree, kern, origin - shift, d,
+            # the ray in the surface's frame (same t), as the tracer takes it
+            o_s, d_s = placed.transform.to_surface(np.reshape(origin, (1, 3)),
+                                                   np.reshape(d, (1, 3)))
+            paths.append(trace_path(tree, kern, o_s[0], d_s[0],
                                     options=self.prep.trace_options))
         surfaces = self.scene.surfaces
         r = ray_geometry(paths, self.boxes.frames, [p.surface for p in surfaces],
                          [p.params or None for p in surfaces],
-                         [np.asarray(p.translate, dtype=np.float64) for p in surfaces],
+                         [p.transform for p in surfaces],
                          origin, d, far=2.0 * self.prep.size, label=f"pixel ({i}, {j})")
         self.selection = ("pixel", i, j)
         self.construction, self.ray = None, r

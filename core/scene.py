@@ -405,8 +405,9 @@ class PlacedSurface:
 
     ``transform`` maps the surface's frame into the scene (:class:`core.transform.Transform`);
     without one, the surface is only shifted by ``translate``; with one, ``translate`` is
-    its offset b (p' = A·p + b), all that views which only translate (the GUI's meshes,
-    ``paratrace mesh``, POV-Ray's scene) use.
+    its offset b (p' = A·p + b). Every view places the surface by ``transform``: the
+    tracer (rays into the surface's frame), the GUI's enclosures, previews and inspector,
+    ``paratrace mesh`` and POV-Ray's scene.
     """
 
     surface: Surface
@@ -426,7 +427,7 @@ class PlacedSurface:
     def __post_init__(self):
         if self.transform is None:
             self.transform = Transform.compose(translate=self.translate)
-        else:               # the shift of the placement, for views that only translate
+        else:               # the shift of the placement
             self.translate = tuple(float(x) for x in self.transform.offset)
         if self.color_by not in COLOR_MODES:
             raise ValueError(f"color_by must be one of {', '.join(COLOR_MODES)}")
