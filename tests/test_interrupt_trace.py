@@ -32,6 +32,15 @@ def _spin(done, abort):
     done[1] = x
 
 
+@pytest.fixture(autouse=True)
+def _sigint_raises():
+    """SIGINT raises KeyboardInterrupt here even where the test run was started with SIGINT
+    ignored (a background job of a shell without job control)."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
 def _interrupt_after(seconds):
     """SIGINT to this process (Python raises KeyboardInterrupt in the main thread)."""
     timer = threading.Timer(seconds, os.kill, (os.getpid(), signal.SIGINT))

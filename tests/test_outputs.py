@@ -93,10 +93,18 @@ sys.exit(main(cfg["argv"]))
 """
 
 
+def _default_sigint():
+    """In the child before it runs: SIGINT as a terminal delivers it. A shell without job
+    control starts background jobs (``pytest &`` in a script) with SIGINT ignored, and an
+    ignored SIGINT is inherited and, rightly, kept by paratrace (as under ``nohup``)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def child(cfg: dict, **kw) -> subprocess.Popen:
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     return subprocess.Popen([sys.executable, "-c", CHILD, json.dumps(cfg)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint, **kw)
 
 
 def finish(p: subprocess.Popen, timeout=900) -> tuple[int, str, str]:
