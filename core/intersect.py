@@ -36,7 +36,7 @@ from . import enclosure as enc
 from . import reference as ref
 from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
 from .config import NEWTON_MARGIN, ReferenceOptions
-from .ray_bounds import leaf_entry, ray_entry, regular, regular_bounds
+from .ray_bounds import TINY, leaf_entry, ray_entry, regular, regular_bounds
 from .tree import newton_region
 
 # the certified search of one ray (for _settle), its output row and heap row widths
@@ -183,9 +183,6 @@ DAMPING = 1e-12
 #: The rounding floor of the residual F = s − o − t d, in units of eps times the magnitudes
 #: of its terms: a residual this small is all the doubles can resolve.
 RESIDUAL_FLOOR = 8 * 2.220446049250313e-16
-#: The absolute term of every floating-point widening here: the error of a few hundred
-#: operations on subnormals (as :data:`core.ray_bounds.TINY`).
-TINY = 1e-300
 
 
 @numba.njit(inline="always", **_HOT)
@@ -1245,9 +1242,7 @@ def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, option
         u_lo, u_hi, v_lo, v_hi = tree.domain[i]
         ap = tree.approx[k]
         u, v, t = _start(*ap, *o, *d)             # at the parallelogram's point ap[9:11]
-        hu, hv = MARGIN * (u_hi - u_lo), MARGIN * (v_hi - v_lo)
-        box = (max(tree.domain[0, 0], u_lo - hu), min(tree.domain[0, 1], u_hi + hu),
-               max(tree.domain[0, 2], v_lo - hv), min(tree.domain[0, 3], v_hi + hv))
+        box = newton_region(tree.domain, i, MARGIN)
         path = [(float(u), float(v), float(t))]
         converged = False
         for steps in range(1, options.max_iterations + 1):
