@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from numba import types
 from paratrace.core import enclosure as enc
@@ -95,6 +95,13 @@ _CHECK_SIG = types.void(
     types.float64, types.int64[::1], types.float64[::1])
 
 
+@numba.njit(types.boolean(_F8, _F8), cache=True)
+def _beyond(lo, hi):
+    """Whether the value enclosed by ``[lo, hi]`` lies beyond the doubles, as the tree judges
+    it (:data:`core.enclosure.FLAG_EMPTY`): such a point is no point of the surface."""
+    return lo >= enc._BEYOND or hi <= -enc._BEYOND
+
+
 @numba.njit(_CHECK_SIG, cache=True, error_model="numpy")
 def _check_nodes(interval, point, p, domain, dirs, slabs, per_node, seed, slack, counts,
                  first):
@@ -126,6 +133,8 @@ def _check_nodes(interval, point, p, domain, dirs, slabs, per_node, seed, slack,
             r = interval(u, u, v, v, p)
             if not (r[0] <= r[1] and r[6] <= r[7] and r[12] <= r[13]):
                 continue                               # undefined here
+            if _beyond(r[0], r[1]) or _beyond(r[6], r[7]) or _beyond(r[12], r[13]):
+                continue                # beyond the doubles: no surface (enc.FLAG_EMPTY)
             counts[DEFINED] += 1
             q = point(u, v, p)
             finite = math.isfinite(q[0]) and math.isfinite(q[3]) and math.isfinite(q[6])
@@ -433,6 +442,8 @@ EXAMPLES = int(os.environ.get("PARATRACE_ENCLOSURE_EXAMPLES", "20"))
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(x=_formula(2), y=_formula(2), z=_formula(3), u=_interval(), v=_interval(),
        boxes=st.lists(_sub_box(), min_size=3, max_size=3))
+@example(x="u", y="u", z="exp((1 / u))", u=(0.0, 1e-12), v=(0.0, 1e-12),
+         boxes=[(0.0, 0.0, 0.0, 0.0)] * 3)        # every value beyond the doubles: empty
 def test_random_formulas_enclosures_contain_every_sampled_point(x, y, z, u, v, boxes):
     try:
         surface = Surface.from_formulas(x, y, z, u=u, v=v)
