@@ -2,14 +2,15 @@
 
 Every bound that the interval arithmetic (``core/interval.py``) computes passes through a
 function of this module, as IntervalArithmetic.jl routes everything through ``_fround`` and
-pbrt through ``AddRoundDown``/``AddRoundUp``. Nothing else in paratrace calls ``nextafter``.
+pbrt through ``AddRoundDown``/``AddRoundUp``. Nothing else in paratrace steps a bound outward.
 
 Elementary arithmetic (+ - * / sqrt) is rounded to nearest by IEEE 754 and then corrected with
-an error-free transformation (TwoSum; Dekker's TwoProduct for *, / and sqrt): when the rounded
-result is exact it is returned unchanged, otherwise it is moved one double outward only on the
-side where the exact result lies. The excess is therefore 0 ulp. Outside the range where the
-transformation is exact (operands above 2**995, products below 2**-960 or above 2**1021) the
-functions fall back to one plain ``nextafter`` (1 ulp).
+an error-free transformation (TwoSum; TwoProduct by a fused multiply-add for *, / and sqrt):
+when the rounded result is exact it is returned unchanged, otherwise it is moved one double
+outward only on the side where the exact result lies (:func:`down`, :func:`up`: the
+neighbouring double, found with three operations instead of libm's ``nextafter``). The excess
+is therefore 0 ulp. Where the transformation is not exact (products below 2**-960, near the
+underflow) the functions fall back to one plain step outward (1 ulp).
 
 Conventions of the bounds, as IEEE 1788 wants them:
 
@@ -60,12 +61,14 @@ import math
 
 import numba
 import numpy as np
+from llvmlite import ir
 from numba import types
+from numba.extending import intrinsic
 
 __all__ = [
     "MAX", "TINY", "INF", "NAN", "PI_LO", "PI_HI", "PIO2_LO", "PIO2_HI", "PIO2_H",
     "PIO2_T_LO", "PIO2_T_HI", "REDUCE_MAX", "ULPS_LIBM", "ULPS_HYPERBOLIC",
-    "down", "up", "libm_down", "libm_up", "two_sum", "two_prod",
+    "down", "up", "libm_down", "libm_up", "two_sum", "two_prod", "fma",
     "add_down", "add_up", "sub_down", "sub_up", "mul_down", "mul_up", "div_down", "div_up",
     "sqrt_down", "sqrt_up", "reduce_pio2",
     "exp_down", "exp_up", "log_down", "log_up", "sin_down", "sin_up", "cos_down", "cos_up",
@@ -103,33 +106,49 @@ REDUCE_MAX = 2.0**48                     # |x| up to which reduce_pio2 is accura
 ULPS_LIBM = 2
 ULPS_HYPERBOLIC = 4
 
-_SPLIT = 134217729.0                     # 2**27 + 1, Veltkamp's splitter
-_EFT_BIG = 2.0**995                      # operands below this can be split
-_EFT_SMALL = 2.0**-1000                  # operands above this are normal with margin
 _EFT_PROD = 2.0**-960                    # products above this have a representable error
-_EFT_PROD_BIG = 2.0**1021                # products below this: a_hi b_hi cannot overflow
 _ONE_DOWN = float(np.nextafter(1.0, -INF))
 _ONE_UP = float(np.nextafter(1.0, INF))
 
 
 # One step, and the libm widening rule
+_PHI = 2.0**-53 + 2.0**-105              # u (1 + 2u), u = 2**-53 the unit roundoff
+
+
 @_jit(_F_F)
 def down(x):
-    """The neighbouring double toward -inf (``-inf`` and NaN stay)."""
-    return np.nextafter(x, -INF)
+    """A double at or below the neighbour of ``x`` toward -inf, without a libm call.
+
+    ``x - (phi |x| + eta)`` in rounding to nearest, with ``phi = u (1 + 2u)`` and ``eta`` the
+    smallest subnormal, is at most the predecessor of ``x`` for every double (Rump,
+    Zimmermann, Boldo and Melquiond, "Computing predecessor and successor in rounding to
+    nearest", BIT 49, 2009), and is the predecessor itself except for ``|x|`` within a few
+    binades of the smallest normal 2**-1022, where it is one double further. Three operations,
+    where ``np.nextafter`` is a call into libm as costly as a ``sin``; ``tests/test_rounding.py``
+    checks it against ``nextafter`` on every binade. ``-inf`` and NaN stay, and
+    ``down(inf) = MAX``.
+    """
+    y = x - (_PHI * abs(x) + TINY)
+    if y != y:                           # inf - inf: x = +inf (or NaN)
+        return MAX if x == INF else x
+    return y
 
 
 @_jit(_F_F)
 def up(x):
-    """The neighbouring double toward +inf (``inf`` and NaN stay)."""
-    return np.nextafter(x, INF)
+    """A double at or above the neighbour of ``x`` toward +inf (:func:`down` mirrored):
+    ``inf`` and NaN stay, ``up(-inf) = -MAX``."""
+    y = x + (_PHI * abs(x) + TINY)
+    if y != y:
+        return -MAX if x == -INF else x
+    return y
 
 
 @_jit(_F_FI)
 def libm_down(y, ulps):
     """Lower bound of a libm result ``y`` whose error is below ``ulps / 2`` ulps."""
     for _ in range(ulps):
-        y = np.nextafter(y, -INF)
+        y = down(y)
     return y
 
 
@@ -137,7 +156,7 @@ def libm_down(y, ulps):
 def libm_up(y, ulps):
     """Upper bound of a libm result ``y`` whose error is below ``ulps / 2`` ulps."""
     for _ in range(ulps):
-        y = np.nextafter(y, INF)
+        y = up(y)
     return y
 
 
@@ -151,30 +170,36 @@ def two_sum(a, b):
     return s, e
 
 
+@intrinsic
+def fma(typingctx, a, b, c):
+    """``a b + c`` rounded once: LLVM's ``llvm.fma.f64``, one instruction where the CPU has
+    FMA (numba compiles for the host) and libm's correctly rounded ``fma`` where it has not."""
+    sig = F8(F8, F8, F8)
+
+    def codegen(context, builder, signature, args):
+        f8 = ir.DoubleType()
+        fn = builder.module.declare_intrinsic("llvm.fma", [f8], ir.FunctionType(f8, [f8] * 3))
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
 @_jit(_FF_FF)
 def two_prod(a, b):
-    """Dekker's TwoProduct: ``(p, e)``, ``p = fl(a b)``, ``a b = p + e`` exactly.
+    """TwoProduct by one fused multiply-add: ``(p, e)``, ``p = fl(a b)``, ``a b = p + e``.
 
-    Exact when ``2**-1000 <= |a|, |b| <= 2**995`` and ``2**-960 <= |p| <= 2**1021``
-    (:func:`_eft_ok`); above that ``a_hi b_hi`` may overflow.
+    Exact when the error is a double, that is when ``|p| >= 2**-960`` (:func:`_eft_ok`): the
+    error is a multiple of ulp(a) ulp(b) of at most 53 bits, so only underflow can round it.
     """
     p = a * b
-    c = _SPLIT * a
-    a_hi = c - (c - a)
-    a_lo = a - a_hi
-    c = _SPLIT * b
-    b_hi = c - (c - b)
-    b_lo = b - b_hi
-    e = ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
-    return p, e
+    return p, fma(a, b, -p)
 
 
 @numba.njit(types.boolean(F8, F8, F8), cache=True, error_model="numpy")
 def _eft_ok(a, b, p):
-    aa = abs(a)
-    bb = abs(b)
-    return (_EFT_SMALL <= aa <= _EFT_BIG and _EFT_SMALL <= bb <= _EFT_BIG
-            and _EFT_PROD <= abs(p) <= _EFT_PROD_BIG)
+    """Whether :func:`two_prod` of ``a``, ``b`` (``p = fl(a b)``) is exact: ``p`` finite and
+    not within 2**62 of the underflow (``a``, ``b`` are kept for the callers' symmetry)."""
+    return _EFT_PROD <= abs(p) <= MAX
 
 
 # Addition and subtraction
