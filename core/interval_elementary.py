@@ -173,7 +173,8 @@ def isin(a_lo, a_hi):
 
     The extrema are ``sin = 1`` at ``j pi/2``, ``j = 1 (mod 4)`` and ``-1`` at ``j = 3 (mod 4)``;
     a bound is ``+-1`` when such a point may lie in the interval, else the hull of the endpoint
-    values (Eqs. (3.4)-(3.5) of Barth, Lieger and Schindler 1994). The test uses the enclosure
+    values (Eqs. (3.4)-(3.5) of Barth, Lieger and Schindler 1994); where none can, ``sin`` is
+    monotone on the interval and each end gives one bound. The test uses the enclosure
     of pi of :func:`core.rounding.reduce_pio2`; an undecidable case (an endpoint within rounding of
     ``j pi/2``, or beyond ``2**48``) includes the extremum.
 
@@ -191,6 +192,10 @@ def isin(a_lo, a_hi):
     ok, j_min, j_max = _critical_range(a_lo, a_hi)
     if not ok:
         return -1.0, 1.0
+    if j_min == j_max + 1:                # no extremum inside: monotone, one call per end
+        if j_max % 4 == 0 or j_max % 4 == 3:          # rising from -pi/2 to pi/2
+            return sin_down(a_lo), sin_up(a_hi)
+        return sin_down(a_hi), sin_up(a_lo)
     lo = -1.0 if _has_residue(j_min, j_max, 3) else min(sin_down(a_lo), sin_down(a_hi))
     hi = 1.0 if _has_residue(j_min, j_max, 1) else max(sin_up(a_lo), sin_up(a_hi))
     return lo, hi
@@ -216,6 +221,10 @@ def icos(a_lo, a_hi):
     ok, j_min, j_max = _critical_range(a_lo, a_hi)
     if not ok:
         return -1.0, 1.0
+    if j_min == j_max + 1:                # no extremum inside: monotone, one call per end
+        if j_max % 4 == 2 or j_max % 4 == 3:          # rising from pi to 2 pi
+            return cos_down(a_lo), cos_up(a_hi)
+        return cos_down(a_hi), cos_up(a_lo)
     lo = -1.0 if _has_residue(j_min, j_max, 2) else min(cos_down(a_lo), cos_down(a_hi))
     hi = 1.0 if _has_residue(j_min, j_max, 0) else max(cos_up(a_lo), cos_up(a_hi))
     return lo, hi
