@@ -29,19 +29,23 @@ them all alike.
   their first node test). The image's tiles stay as they are (a tile's shared walk is the
   same as long as one of its rays is traced), so the class's rays do exactly the work they do
   in the whole image; the script checks that their hits and counts equal the whole image's,
-  bit for bit, and prints any difference. A run with every ray so masked gives what a masked
-  ray costs (with the call's setup); that share is taken off a class's time. A tile holding
-  rays of two classes is walked in each class's run, so the classes' times add up to a little
-  more than the whole image's (printed below the class table).
+  bit for bit, and prints any difference (traced apart instead, with tiles of their own, up
+  to a quarter of the retried rays of a sample scene do other work, and a few percent of the
+  hit rays end a last bit elsewhere: the order in which a ray meets its tile's leaves
+  decides which Newton run converges first). A run with every ray so masked gives what a ray
+  costs that does nothing (the call's setup, and per ray the kernel's calls and its results
+  written: the *overhead* column); that share of the masked rays is taken off a class's
+  time. A tile holding rays of two classes is walked in each class's run, so the classes'
+  times need not add up to the whole image's (the sum is printed below the class table).
 - Stages: runs that take a stage away (:class:`paratrace.core.config.TraceOptions`, read in
   ``core/intersect.py``): *no proofs* (``retry_depth=0``) keeps the traversal, the leaf
   Newton and the first one-root proof (the root lies in the leaf, and the leaf's stored S_u,
   S_v make the ray's Jacobian regular), and drops the further proofs, the retries and the
   certified search of unsettled rays; *start only* (also ``max_iterations=1``,
   ``newton_tolerance=0.5``) accepts each entered leaf's start point, from its parallelogram,
-  at once. Differences of two runs over the same rays give the stages (:data:`CAPTION`
-  says exactly what each column holds, and its caveats); the stage shares add up to the full
-  trace, and with the shading of a render pass (:func:`paratrace.core.render.render`: its
+  at once. Differences of two runs over the same rays give the stages (:data:`CAPTION` says
+  exactly what each column holds, and its caveats): they add up to the full trace, and with
+  the shading of a render pass (:func:`paratrace.core.render.render`: its
   ``render_seconds`` less its ``trace_seconds``, wall clock) to 100%.
 """
 
@@ -73,10 +77,12 @@ CLASSES = ("miss", "hit", "retried")
 #: What each column of the time split measures, printed under it.
 CAPTION = """\
 CPU seconds on one thread, best of N; shares of trace + shade (they add up to 100%).
-traversal: the 'start only' run (retry_depth=0, max_iterations=1, newton_tolerance=0.5): the
-  walk of the tree and of the tiles, each entered leaf's start point from its parallelogram (one
-  evaluation and one solve) and first one-root proof (root in the leaf, the leaf's stored S_u,
-  S_v), and trace's setup. Every entered leaf yields a hit there, so a ray ends at the first leaf
+overhead: every ray given tmax = 0, so that it ends at its first node test: trace's setup
+  (copies, tiles, result arrays) and, per ray, the kernel's calls and the writing of its results.
+traversal: the 'start only' run (retry_depth=0, max_iterations=1, newton_tolerance=0.5) less
+  overhead: the walk of the tree and of the tiles, each entered leaf's start point from its
+  parallelogram (one evaluation and one solve) and first one-root proof (root in the leaf, the
+  leaf's stored S_u, S_v). Every entered leaf yields a hit there, so a ray ends at the first leaf
   it enters: a miss that enters a leaf visits fewer nodes than in the full run (notes below).
 newton: 'no proofs' (retry_depth=0) less 'start only': Newton's steps after the start, and the
   walk on past the leaves where it fails.
@@ -188,16 +194,17 @@ def timed_shading(prep, w, h):
 
 
 def best_interleaved(runs, repeat):
-    """Best seconds and first result of each of ``runs`` (name: a call returning
-    ``(seconds, result)``), all of them called once per round, ``repeat`` rounds."""
-    best = dict.fromkeys(runs, math.inf)
+    """Every round's seconds and the first result of each of ``runs`` (name: a call
+    returning ``(seconds, result)``), all of them called once per round, ``repeat``
+    rounds."""
+    rounds = {name: [] for name in runs}
     first = {}
     for _ in range(repeat):
         for name, run in runs.items():
             sec, out = run()
-            best[name] = min(best[name], sec)
+            rounds[name].append(sec)
             first.setdefault(name, out)
-    return best, first
+    return rounds, first
 
 
 def time_split(prep, o, d, w, h, hits, counts, repeat):
@@ -223,7 +230,8 @@ def time_split(prep, o, d, w, h, hits, counts, repeat):
     for name, (options, mask, ref) in in_place.items():
         if mask.any():
             runs[name] = timed_trace(tree, kern, o, d, options, mask, ref, differ)
-    sec, first = best_interleaved(runs, repeat)
+    rounds, first = best_interleaved(runs, repeat)
+    sec = {name: min(r) for name, r in rounds.items()}
     n = len(d)
     per_masked = sec["masked"] / n
 
@@ -241,7 +249,8 @@ def time_split(prep, o, d, w, h, hits, counts, repeat):
     ended_elsewhere = ~((no_proofs[0][:, T] == hits[:, T])
                         | (np.isinf(no_proofs[0][:, T]) & np.isinf(hits[:, T])))
     return {
-        "full": sec["full"], "traversal": sec["start only"],
+        "full": sec["full"], "overhead": sec["masked"],
+        "traversal": sec["start only"] - sec["masked"],
         "newton": sec["no proofs"] - sec["start only"],
         "proofs": proofs, "retries": retries,
         "left": sec["full"] - sec["no proofs"] - proofs - retries,
@@ -254,7 +263,8 @@ def time_split(prep, o, d, w, h, hits, counts, repeat):
                   start_counts[:, NODES].mean()),
         "start_steps": start_counts[:, ITERATIONS].mean(),
         "ended_elsewhere": int(ended_elsewhere.sum()),
-        "counts": counts, "differ": differ,
+        "counts": counts, "differ": differ, "seconds": sec,
+        "spread": float(np.median(rounds["full"]) / sec["full"]),
     }
 
 
@@ -266,7 +276,8 @@ def _rate(rays, seconds):
     return f"{rays / seconds / 1e6:8.3f}" if rays and seconds > 0 else f"{'-':>8s}"
 
 
-SPLIT_HEAD = (f"{'surface':9s} {'tol':>5s} {'total s':>7s} {'trav':>6s} {'newton':>6s} "
+SPLIT_HEAD = (f"{'surface':9s} {'tol':>5s} {'total s':>7s} {'overhd':>6s} {'trav':>6s} "
+              f"{'newton':>6s} "
               f"{'proofs':>6s} {'retry':>6s} {'left':>6s} {'shade':>6s} {'retried':>7s} "
               f"{'rays':>6s} {'sub/ray':>7s} {'us/ray':>7s} {'hit Mr/s':>8s} {'miss Mr/s':>9s}")
 
@@ -275,7 +286,8 @@ def split_row(name, tol, s, n):
     """One row of the time split (:func:`time_split`'s ``s``) of ``n`` rays."""
     total = s["full"] + s["shade"]
     (hit, t_hit), (miss, t_miss) = s["classes"]["hit"], s["classes"]["miss"]
-    return (f"{name:9s} {tol:5.3f} {total:7.3f} {_share(s['traversal'], total)} "
+    return (f"{name:9s} {tol:5.3f} {total:7.3f} {_share(s['overhead'], total)} "
+            f"{_share(s['traversal'], total)} "
             f"{_share(s['newton'], total)} {_share(s['proofs'], total)} "
             f"{_share(s['retries'], total)} {_share(s['left'], total)} "
             f"{_share(s['shade'], total)} {s['retried_rays']:7d} "
@@ -286,11 +298,13 @@ def split_row(name, tol, s, n):
 
 def split_notes(name, s):
     """The caveats of one row, measured: nodes per ray of the three stage runs, rays that
-    end elsewhere without the proofs, and any ray traced in place that differs."""
+    end elsewhere without the proofs, any ray traced in place that differs, and how far the
+    full trace's rounds spread."""
     full, bare, start = s["nodes"]
     notes = [f"{name}: nodes/ray full {full:.2f}, no proofs {bare:.2f}, start only "
              f"{start:.2f} ({start / full:.2f}x; {s['start_steps']:.3f} Newton steps/ray "
-             f"left); {s['ended_elsewhere']} rays end elsewhere without proofs and retries"]
+             f"left); {s['ended_elsewhere']} rays end elsewhere without proofs and retries; "
+             f"the full trace's median round {s['spread']:.2f}x its best (the machine's load)"]
     notes += [f"{name}: {line}" for line in s["differ"]]
     return notes
 
