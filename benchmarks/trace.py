@@ -45,8 +45,10 @@ them all alike.
   ``newton_tolerance=0.5``) accepts each entered leaf's start point, from its parallelogram,
   at once. Differences of two runs over the same rays give the stages (:data:`CAPTION` says
   exactly what each column holds, and its caveats): they add up to the full trace, and with
-  the shading of a render pass (:func:`paratrace.core.render.render`: its
-  ``render_seconds`` less its ``trace_seconds``, wall clock) to 100%.
+  the shading of a render pass to 100%: a pass of :func:`paratrace.core.render.render`
+  less its primary rays traced as it traces them (:func:`paratrace.core.render.nearest`,
+  band by band), both in CPU seconds. (The pass's own ``render_seconds`` less its
+  ``trace_seconds`` is wall clock: on a loaded machine it counts the time others run.)
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ from paratrace.app import povray
 from paratrace.core.camera import primary_rays
 from paratrace.core.config import TraceOptions, TreeOptions
 from paratrace.core.intersect import FAILURES, ITERATIONS, NODES, RETRIES, UNSETTLED, T, trace
-from paratrace.core.render import prepare, render
+from paratrace.core.render import bands, nearest, prepare, render
 from paratrace.core.scene import load_scene
 
 #: The stage runs, each taking one more stage away (module docstring).
@@ -93,8 +95,9 @@ retries: the same difference on the retried rays: the leaf split for the ray (it
   enclosed afresh), the certified search of unsettled rays and these rays' proofs, less the
   walk on that 'no proofs' does instead where Newton failed.
 left: full less 'no proofs' on the whole image less proofs and retries (timed apart: noise).
-shade: a render pass (core.render) less its own tracing: shading, normals, image assembly
-  (wall clock, one thread).
+shade: a render pass (core.render.render) less its primary rays traced alone as it traces
+  them (core.render.nearest, band by band): the camera's rays, shading, normals, image
+  assembly, and the secondary rays of a scene that has them.
 retried: rays that split a leaf or were left unsettled; sub/ray: retried sub-parts and certified
   search boxes per such ray (RETRIES); us/ray: 'retries' per such ray.
 hit, miss Mr/s: rays of the class (not retried) per second of the class traced in place (a tile
@@ -185,11 +188,28 @@ def timed_trace(tree, kern, o, d, options, mask=None, reference=None, differ=Non
     return run
 
 
-def timed_shading(prep, w, h):
-    """A run of :func:`best_interleaved`: a render pass's seconds beyond its tracing."""
+def timed_render(prep, w, h):
+    """A run of :func:`best_interleaved`: a render pass, CPU seconds."""
     def run():
-        stats = render(prep, w, h).stats
-        return stats["render_seconds"] - stats["trace_seconds"], stats
+        t0 = time.process_time()
+        render(prep, w, h)
+        return time.process_time() - t0, None
+    return run
+
+
+def timed_render_tracing(prep, w, h):
+    """A run of :func:`best_interleaved`: the primary rays of a render pass traced as
+    :func:`paratrace.core.render.render` traces them (:func:`paratrace.core.render.nearest`
+    on each band of rows, :func:`paratrace.core.render.bands`), CPU seconds."""
+    samples = prep.scene.render.samples
+    origin, dirs = primary_rays(prep.camera, w, h, samples)
+
+    def run():
+        t0 = time.process_time()
+        for first, stop in bands(h):
+            d = dirs[first:stop].reshape(-1, 3)
+            nearest(prep, np.broadcast_to(origin, d.shape).copy(), d)
+        return time.process_time() - t0, None
     return run
 
 
@@ -222,7 +242,8 @@ def time_split(prep, o, d, w, h, hits, counts, repeat):
         "no proofs": timed_trace(tree, kern, o, d, NO_PROOFS),
         "start only": timed_trace(tree, kern, o, d, START_ONLY),
         "masked": timed_trace(tree, kern, o, d, FULL, np.zeros(len(d), bool)),
-        "shade": timed_shading(prep, w, h),
+        "render": timed_render(prep, w, h),
+        "render tracing": timed_render_tracing(prep, w, h),
     }
     in_place = {**{c: (FULL, classes[c], full) for c in CLASSES},
                 "kept": (FULL, kept, full), "kept no proofs": (NO_PROOFS, kept, no_proofs),
@@ -254,7 +275,7 @@ def time_split(prep, o, d, w, h, hits, counts, repeat):
         "newton": sec["no proofs"] - sec["start only"],
         "proofs": proofs, "retries": retries,
         "left": sec["full"] - sec["no proofs"] - proofs - retries,
-        "shade": max(0.0, sec["shade"]),
+        "shade": sec["render"] - sec["render tracing"],
         "classes": {c: (classes[c], alone(c)) for c in CLASSES},
         "retried_rays": n_retried,
         "subparts_per_retried": counts[retried, RETRIES].mean() if n_retried else 0.0,
