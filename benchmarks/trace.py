@@ -94,7 +94,9 @@ proofs: full less 'no proofs', on the rays that never retry (traced in place): t
 retries: the same difference on the retried rays: the leaf split for the ray (its sub-parts
   enclosed afresh), the certified search of unsettled rays and these rays' proofs, less the
   walk on that 'no proofs' does instead where Newton failed.
-left: full less 'no proofs' on the whole image less proofs and retries (timed apart: noise).
+left: full less 'no proofs' on the whole image, less proofs and retries: what the classes' runs,
+  timed apart, do not add up to (noise; negative where a class's work, traced in place among
+  masked rays, costs more than among the image's other rays).
 shade: a render pass (core.render.render) less its primary rays traced alone as it traces
   them (core.render.nearest, band by band): the camera's rays, shading, normals, image
   assembly, and the secondary rays of a scene that has them.
