@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import coloring as colouring
-from .camera import diagonal, framing_camera, primary_rays, row_norms, tree_box
+from .camera import Framing, diagonal, framing_camera, primary_rays, row_norms, tree_framing
 from .config import TraceOptions, TreeOptions
 from .intersect import COUNT_FIELDS, FAILURES, ITERATIONS, NODES, RETRIES, UNSETTLED, trace
 from .scene import Light, Scene
@@ -60,6 +60,9 @@ class Prepared:
     tree_options: TreeOptions
     trace_options: TraceOptions
     colorings: list = field(default_factory=list)
+    #: what the automatic camera frames (:class:`core.camera.Framing`); None where the
+    #: scene's own camera (or :func:`with_camera`'s) is used
+    framing: Framing | None = None
 
 
 @dataclass
@@ -92,7 +95,7 @@ def prepare(scene: Scene, tree_options: TreeOptions | None = None,
     """Compile every surface's kernels and build its tree; choose camera and lights."""
     tree_options = tree_options or TreeOptions()
     trace_options = trace_options or TraceOptions()
-    trees, kernels = [], []
+    trees, kernels, views = [], [], []
     compile_s = build_s = 0.0
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
@@ -102,28 +105,30 @@ def prepare(scene: Scene, tree_options: TreeOptions | None = None,
         tree, built = cached_tree(placed.surface, tree_options, placed.params or None)
         compile_s += built.compile_seconds         # numba's lazy compiles, not the build
         build_s += built.build_seconds
+        view = tree_framing(tree, k)
+        if not view.whole:
+            # the camera frames a core of the surface: Newton resolves the hits relative to
+            # it, not to the whole finite part (core.tree.surface_scale: 1e300 for
+            # exp(exp(u)), whose bottom the camera shows), as verify judges them (relative
+            # to the scene's size below)
+            tree = replace(tree, scale=min(tree.scale, diagonal(view.lo, view.hi)))
         trees.append(tree)
         kernels.append(k)
-        b_lo, b_hi = placed.transform.box(*_bounds(tree))
+        views.append(view)
+        b_lo, b_hi = placed.transform.box(view.lo, view.hi)
         lo = np.minimum(lo, b_lo)
         hi = np.maximum(hi, b_hi)
     if not np.all(np.isfinite(lo) & np.isfinite(hi)):
         lo, hi = np.full(3, -1.0), np.full(3, 1.0)
     size = min(diagonal(lo, hi), np.finfo(float).max) or 1.0
+    framing = None if scene.camera else \
+        Framing(lo, hi, "; ".join(v.note for v in views if v.note))
     camera = scene.camera or framing_camera(lo, hi)
     lights = list(scene.lights) or [headlight(camera, size)]
     colorings = [colouring.coloring(placed, tree.params)
                  for placed, tree in zip(scene.surfaces, trees, strict=True)]
     return Prepared(scene, trees, kernels, camera, lights, size, compile_s, build_s,
-                    tree_options, trace_options, colorings)
-
-
-def _bounds(tree: Tree):
-    """An axis box around the surface's finite part (:func:`core.camera.tree_box`): the
-    centres and corners s0 ± h_u s_u ± h_v s_v of the leaves' parallelograms (a plane is one
-    leaf: its centre alone would be a point); a bounded surface keeps its whole bounding
-    box, the spikes of a pole (tan u, 1/(u - v)) are cut."""
-    return tree_box(tree)
+                    tree_options, trace_options, colorings, framing)
 
 
 def headlight(camera, size: float) -> Light:
@@ -457,6 +462,8 @@ def summary(prep: Prepared) -> dict:
         "camera": {"position": [float(x) for x in prep.camera.position],
                    "look_at": [float(x) for x in prep.camera.look_at],
                    "up": [float(x) for x in prep.camera.up], "fov": float(prep.camera.fov)},
+        "framing": None if prep.framing is None else
+        {"whole": prep.framing.whole, "note": prep.framing.note},
     }
 
 
@@ -464,7 +471,7 @@ def with_camera(prep: Prepared, camera) -> Prepared:
     """The prepared scene seen from another camera: the trees and kernels are shared; a
     scene without lights gets the new camera's headlight."""
     lights = list(prep.scene.lights) or [headlight(camera, prep.size)]
-    return replace(prep, camera=camera, lights=lights)
+    return replace(prep, camera=camera, lights=lights, framing=None)
 
 
 def render(prep: Prepared, width: int | None = None, height: int | None = None,
@@ -520,5 +527,6 @@ def _stats(summary: dict, tally: Tally, width, height, samples, seconds) -> dict
         "trace_options": summary.get("trace_options"),
         "surfaces": summary.get("surfaces"),
         "camera": summary.get("camera"),
+        "framing": summary.get("framing"),
     })
     return out
