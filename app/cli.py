@@ -871,6 +871,7 @@ def cmd_render(args) -> int:
             image = _render_image(args, _prepare(args, scene, tree_opts, trace_opts))
         _write_render_outputs(args, image, output, _inputs(scene))
     st = image.stats
+    _warn_framing(st.get("framing"))
     if st.get("unsettled_rays"):
         print(f"paratrace: warning: {st['unsettled_rays']} ray(s) unsettled: a nearer hit than "
               "the one drawn is not ruled out for them (beside a singular line or a "
@@ -878,9 +879,8 @@ def cmd_render(args) -> int:
               file=sys.stderr)
     if st.get("primary_rays") and not st.get("hits"):
         print("paratrace: warning: no primary ray hit a surface: the picture is the background "
-              "alone (the camera misses the surface, or it is thinner than a pixel, as "
-              "x = 1e300*u on [-1, 1]; `paratrace verify` says which rays are proven misses)",
-              file=sys.stderr)
+              "alone (the camera misses the surface, or it is thinner than a pixel; "
+              "`paratrace verify` says which rays are proven misses)", file=sys.stderr)
     if not args.quiet:
         print(f"{scene.name}: {width}x{height}x{samples}, {st['rays']} rays "
               f"({st['primary_rays']} primary, {st['shadow_rays']} shadow, "
@@ -891,6 +891,16 @@ def cmd_render(args) -> int:
               f"built in {st['build_seconds']:.2f} s; traced in {st['trace_seconds']:.2f} s "
               f"({st['rays_per_second'] / 1e6:.2f} M rays/s); wrote {output}")
     return 0
+
+
+def _warn_framing(framing: dict | None) -> None:
+    """One warning line where the automatic camera frames only part of the surface
+    (:class:`core.camera.Framing`, the statistics' ``framing``): what it left out, and how
+    to frame the rest."""
+    if framing and not framing["whole"]:
+        print(f"paratrace: warning: the automatic camera frames part of the surface: "
+              f"{framing['note']}; to frame another part, give the surface or scene file a "
+              "[camera] table (position, look_at, up, fov)", file=sys.stderr)
 
 
 def _render_image(args, prep):
@@ -1023,6 +1033,7 @@ def _write_render_outputs(args, image, output: str, inputs=()) -> None:
 
 
 def cmd_verify(args) -> int:
+    from ..core.render import summary
     from ..core.scene import load_scene
     from ..core.verify import verify
 
@@ -1048,6 +1059,7 @@ def cmd_verify(args) -> int:
     else:
         prep = _prepare(args, scene, tree_opts, trace_opts)
         result = verify(prep, width, height)
+    _warn_framing(summary(prep)["framing"])
     result["options"] = {"tree": tree_opts.as_dict(), "trace": trace_opts.as_dict()}
     if args.json:
         print(json_text(result))
