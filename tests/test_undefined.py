@@ -22,7 +22,7 @@ from paratrace.core.camera import (
     diagonal,
     framing_box,
     framing_camera,
-    tree_box,
+    tree_framing,
     tree_samples,
 )
 from paratrace.core.intersect import trace
@@ -139,29 +139,24 @@ def test_a_huge_domain_gives_finite_rays_and_a_picture():
     assert r["verdict"] == "inconclusive" and not r["passed"]
 
 
-def test_a_needle_1e300_long_is_framed_whole_and_verified(tmp_path, capsys):
-    """x = 1e300*u, y = v, z = u*v on [-1, 1]^2: a ribbon 2e300 long and 2 wide. The
-    automatic camera frames it whole (the tracer's and verify's accuracy are relative to the
-    surface's size, so a close-up of a piece of it would not be resolved), its rays are
-    finite (before: the camera's forward vector overflowed, ``verify`` ended with "rays
-    are not finite" and the ribbon's tree was 1024 singular leaves from overflowing
-    squares in the corner ratio), verify proves every ray a miss (passed, none undecided)
-    and ``render`` warns in one line that no ray hit the surface (exit 0, not a silent
-    blank picture)."""
+def test_a_needle_1e300_long_is_framed_at_its_middle_and_verified():
+    """x = 1e300*u, y = v, z = u*v on [-1, 1]^2: a ribbon 2e300 long and 2 wide. Framed
+    whole it is thinner than a pixel; the automatic camera frames the stretch x in [-1, 1]
+    around its middle (docs/formats.rst "Camera", the needle rule) and the tracer resolves
+    it relative to that stretch, not to the ribbon's 2e300. Its rays are finite (before:
+    the camera's forward vector overflowed, ``verify`` ended with "rays are not finite" and
+    the ribbon's tree was 1024 singular leaves from overflowing squares in the corner
+    ratio), no numpy warning, and verify finds hits and 0 missed, 0 false hits, 0 wrong
+    depths (the command line's warnings: tests/test_framing.py)."""
     s = Surface.from_formulas("1e300*u", "v", "u*v", u=(-1, 1), v=(-1, 1), name="needle")
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         prep = auto(s)
         assert prep.trees[0].limits["singular_width"] == 0
         r = verify(prep, 24, 18)
-    assert r["verdict"] == "passed" and (r["hits"], r["undecided"]) == (0, 0)
-    path = tmp_path / "needle.toml"
-    path.write_text('name = "needle"\nx = "1e300*u"\ny = "v"\nz = "u*v"\nu = [-1, 1]\n'
-                    'v = [-1, 1]\n')
-    assert main(["render", str(path), "-o", str(tmp_path / "n.png"), "--size", "24x18",
-                 "--quiet"]) == 0
-    said = [line for line in capsys.readouterr().err.splitlines() if "no primary ray" in line]
-    assert len(said) == 1, said
+    assert not prep.framing.whole and diagonal(prep.framing.lo, prep.framing.hi) < 10
+    assert r["hits"] > 0.1 * 24 * 18
+    assert (r["missed"], r["false_hits"], r["wrong_depth"]) == (0, 0, 0), r["pixels"]
 
 
 @pytest.mark.parametrize("case", PIPELINE, ids=lambda c: c[2])
@@ -187,13 +182,15 @@ def test_hostile_surfaces_keep_the_image_contract_and_agree_from_above(case):
                                                   ("0.05/(u - v)", (0, 3)),
                                                   ("u**v", (-1, 1))])
 def test_the_framing_box_cuts_the_spikes_of_a_pole(formula, domain):
-    """The box the automatic camera frames (core.camera.tree_box) holds the surface's bulk
-    and cuts the spikes of its poles: far smaller than the samples' bounding box, yet
+    """The box the automatic camera frames (core.camera.tree_framing) holds the surface's
+    bulk and cuts the spikes of its poles: far smaller than the samples' bounding box, yet
     holding at least 90 % of the parameter area's samples; its camera is finite."""
     s = Surface.from_formulas("u", "v", formula, u=domain, v=domain, name=formula)
     tree = build_tree(s)
     p, w = tree_samples(tree)
-    lo, hi = tree_box(tree)
+    framing = tree_framing(tree, s.kernels())
+    lo, hi = framing.lo, framing.hi
+    assert not framing.whole
     ok = np.all(np.isfinite(p), axis=1)
     full = diagonal(p[ok].min(axis=0), p[ok].max(axis=0))
     assert diagonal(lo, hi) < 0.5 * full
@@ -212,8 +209,10 @@ def test_a_bounded_surface_keeps_its_whole_box_however_steep(formula, domain):
     tree = build_tree(s)
     p, _ = tree_samples(tree)
     p = p[np.all(np.isfinite(p), axis=1)]
-    lo, hi = tree_box(tree)
-    assert np.array_equal(lo, p.min(axis=0)) and np.array_equal(hi, p.max(axis=0))
+    framing = tree_framing(tree, s.kernels())
+    assert framing.whole
+    assert np.array_equal(framing.lo, p.min(axis=0)) and np.array_equal(framing.hi,
+                                                                         p.max(axis=0))
 
 
 @pytest.mark.parametrize("name", ["sphere", "cycloid", "seashell", "dini", "whitney"])
@@ -221,10 +220,13 @@ def test_sample_surfaces_keep_their_whole_box(name):
     """The sample surfaces are bounded: the camera frames their whole bounding box, and
     even the cut of framing_box (for unbounded surfaces) would keep it (the seashell's
     mouth reaches 4.9 median radii from its median point, the cut is at 6)."""
-    tree = build_tree(load_surface(name))
+    s = load_surface(name)
+    tree = build_tree(s)
     p, w = tree_samples(tree)
     p, w = p[np.all(np.isfinite(p), axis=1)], w[np.all(np.isfinite(p), axis=1)]
-    for lo, hi in (tree_box(tree), framing_box(p, w)):
+    framing = tree_framing(tree, s.kernels())
+    assert framing.whole
+    for lo, hi in ((framing.lo, framing.hi), framing_box(p, w)):
         assert np.array_equal(lo, p.min(axis=0)) and np.array_equal(hi, p.max(axis=0))
 
 
