@@ -20,13 +20,17 @@ enters, before the ray moves on. The retries are counted.
 
 Everything per ray is numba code without allocation: the traversal stack and the retry stack
 are fixed-size arrays allocated once per chunk of rays (:data:`CHUNK`), and the rays of an
-image run in parallel over chunks.
+image run in parallel over chunks. The per-ray functions take a handful of small named tuples:
+the surface's kernels (:class:`SurfaceKernels`), the tree's records
+(:class:`core.tree.TreeRecords`), the ray (:class:`Ray`), the trace's settings
+(:class:`Settings`) and the chunk's scratch arrays (:class:`Scratch`).
 """
 
 from __future__ import annotations
 
 import math
 import threading
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -37,7 +41,7 @@ from . import reference as ref
 from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
 from .config import NEWTON_MARGIN, ReferenceOptions
 from .ray_bounds import TINY, leaf_entry, ray_entry, regular, regular_bounds
-from .tree import newton_region
+from .tree import LEAF, NODE, TreeRecords, newton_region
 
 # the certified search of one ray (for _settle), its output row and heap row widths
 _certified_ray = ref._trace_ray
@@ -97,7 +101,87 @@ _HOT = {**_JIT, "_nrt": False}
 _ZERO = np.zeros(6)
 #: The axes, the frame of a box test.
 _AXES = np.eye(3)
-_ZERO12 = np.zeros(12)
+
+
+class SurfaceKernels(NamedTuple):
+    """The surface as the tracer calls it: the point and interval kernels
+    (:class:`core.codegen.Kernels`) and the parameter values ``p`` they take."""
+
+    point: object
+    interval: object
+    p: np.ndarray
+
+
+class Ray(NamedTuple):
+    """One ray ``o + t d`` for t in ``[tmin, tmax)``."""
+
+    o0: float
+    o1: float
+    o2: float
+    d0: float
+    d1: float
+    d2: float
+    tmin: float
+    tmax: float
+
+
+class Settings(NamedTuple):
+    """:class:`core.config.TraceOptions` as the kernels read them, for one trace."""
+
+    any_hit: bool               # the first hit in range, not the nearest (shadow rays)
+    max_iter: int               # Newton steps in a leaf
+    tol: np.ndarray             # (Newton tolerance, the surface's size): see _newton
+    retry_depth: int
+    pad: float                  # relative padding of the slabs (TraceOptions.slab_pad)
+    tiles: bool                 # rays with one origin walk the tree once per tile
+
+
+class Rays(NamedTuple):
+    """The rays of one trace: ``origins``, ``directions`` (n, 3) and their ranges ``tmin``,
+    ``tmax`` (n,)."""
+
+    origins: np.ndarray
+    directions: np.ndarray
+    tmin: np.ndarray
+    tmax: np.ndarray
+
+
+class Results(NamedTuple):
+    """Per ray: ``hits`` (n, :data:`HIT_FIELDS`), ``counts`` (n, :data:`COUNT_FIELDS`) and
+    ``loose`` (n, 4), the hull of its unsettled parts (:func:`_settle`)."""
+
+    hits: np.ndarray
+    counts: np.ndarray
+    loose: np.ndarray
+
+
+class Scratch(NamedTuple):
+    """One chunk's work space (:func:`_scratch`): the traversal stack (node, t range), the
+    retry stack, a part record, the current ray's trial and best hit and its counters, and
+    a tile's leaves with their entry bounds, shifted slabs and direction box."""
+
+    stack: np.ndarray           # (STACK,) int64
+    tstack: np.ndarray          # (STACK, 2)
+    sub: np.ndarray             # (RETRY_STACK, 6)
+    rec: np.ndarray             # (core.enclosure.RECORD,)
+    trial: np.ndarray           # (HIT_FIELDS,)
+    best: np.ndarray            # (BEST_FIELDS,)
+    counts: np.ndarray          # (COUNT_FIELDS,) int64
+    leaves: np.ndarray          # (TILE_LEAVES,) int64
+    entry: np.ndarray           # (TILE_LEAVES,)
+    shifted: np.ndarray         # (TILE_LEAVES, 15)
+    d_lo: np.ndarray            # (3,)
+    d_hi: np.ndarray            # (3,)
+
+
+@numba.njit(**_JIT)
+def _scratch(stack_size):
+    """A chunk's :class:`Scratch`, its traversal stack ``stack_size`` deep."""
+    return Scratch(np.empty(stack_size, np.int64), np.empty((stack_size, 2)),
+                   np.empty((RETRY_STACK, 6)), np.empty(enc.RECORD), np.empty(HIT_FIELDS),
+                   np.empty(BEST_FIELDS), np.zeros(COUNT_FIELDS, np.int64),
+                   np.empty(TILE_LEAVES, np.int64), np.empty(TILE_LEAVES),
+                   np.empty((TILE_LEAVES, 15)), np.empty(3), np.empty(3))
 
 
 @numba.njit(inline="always", **_HOT)
@@ -120,18 +204,21 @@ def _clip(lo, hi, md, t0, t1):
 
 
 @numba.njit(inline="always", **_HOT)
-def _enter(dirs, slabs, i, o0, o1, o2, d0, d1, d2, pad):
+def _enter(nodes, i, ray, pad):
     """``(t0, t1)``: the ray's parameter range inside node i's slabs (t0 > t1: missed)."""
+    node = nodes[i]
+    m = node.directions
+    slab = node.slabs
     t0 = -math.inf
     t1 = math.inf
     for k in range(3):
-        m0, m1, m2 = dirs[i, k, 0], dirs[i, k, 1], dirs[i, k, 2]
-        lo = slabs[i, k, 0]
-        hi = slabs[i, k, 1]
+        m0, m1, m2 = m[k, 0], m[k, 1], m[k, 2]
+        lo = slab[k, 0]
+        hi = slab[k, 1]
         if not lo <= hi:                 # an empty part
             return math.inf, -math.inf
-        mo = m0 * o0 + m1 * o1 + m2 * o2
-        md = m0 * d0 + m1 * d1 + m2 * d2
+        mo = m0 * ray.o0 + m1 * ray.o1 + m2 * ray.o2
+        md = m0 * ray.d0 + m1 * ray.d1 + m2 * ray.d2
         e = pad * (abs(mo) + abs(lo) + abs(hi)) + TINY
         lo -= e
         hi += e
@@ -147,13 +234,17 @@ def _clamp(x, lo, hi):
 
 
 @numba.njit(**_HOT)
-def _start(s0, s1, s2, a0, a1, a2, b0, b1, b2, u0, v0, o0, o1, o2, d0, d1, d2):
-    """Intersect the ray with the parallelogram s0 + a·s_u + b·s_v: ``(u0 + a, v0 + b, t)``.
+def _start(s0, s_u, s_v, u0, v0, ray):
+    """Intersect the ray with the parallelogram s0 + a·s_u + b·s_v taken at (u0, v0):
+    ``(u0 + a, v0 + b, t)``.
 
     Cramer's rule on [s_u, s_v, -d] (a, b, t) = o - s0; a ray parallel to the plane starts
-    at the centre, at the t nearest to s0.
+    at (u0, v0), at the t nearest to s0.
     """
-    r0, r1, r2 = o0 - s0, o1 - s1, o2 - s2
+    d0, d1, d2 = ray.d0, ray.d1, ray.d2
+    r0, r1, r2 = ray.o0 - s0[0], ray.o1 - s0[1], ray.o2 - s0[2]
+    a0, a1, a2 = s_u[0], s_u[1], s_u[2]
+    b0, b1, b2 = s_v[0], s_v[1], s_v[2]
     # det [a, b, -d] = -a·(b × d); with c = b × d and e = a × r:
     # a' = -r·c / det, b' = -d·e / det, t = -b·e / det
     c0, c1, c2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0
@@ -195,9 +286,10 @@ def _finite9(q):
 
 
 @numba.njit(**_HOT)
-def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter,
-            tol, out, patient=False):
-    """Newton on F = s(u,v) - o - t d, clamped to the part. Returns (converged, steps);
+def _newton(point, p, ray, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter, tol, out,
+            patient=False):
+    """Newton on F = s(u,v) - o - t d for the ray o + t d, clamped to the part
+    [u_lo, u_hi]×[v_lo, v_hi], from (u, v, t). Returns (converged, steps);
     ``out`` gets (t, u, v, n) of the last evaluated point (n = s_u × s_v).
 
     Converged: ``max |F| <= tol[0] tol[1] + 8 eps (|s| + |o| + |t d|)`` with tol = (relative
@@ -210,6 +302,7 @@ def _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, u_lo, u_hi, v_lo, v_hi, m
     unless ``patient`` (the retries, near tangencies), when the iterate is drawn back to the
     border twice in a row.
     """
+    o0, o1, o2, d0, d1, d2 = ray.o0, ray.o1, ray.o2, ray.d0, ray.d1, ray.d2
     u = _clamp(u, u_lo, u_hi)
     v = _clamp(v, v_lo, v_hi)
     steps = 0
@@ -361,13 +454,14 @@ def _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi):
 
 
 @numba.njit(inline="always", **_HOT)
-def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, tangents, frame, u0,
-                   v0, o0, o1, o2, d0, d1, d2, tmin, tmax, best, counts):
+def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, s_u, s_v, frame, u0, v0,
+                   ray, tmax, best, counts):
     """Push the quarters of [a_lo,a_hi]×[c_lo,c_hi] that the ray may meet before ``tmax``
-    (:func:`core.ray_bounds.ray_entry` on the leaf's stored enclosure), the nearest last so
-    that it is popped first; returns the new top. Rows of ``sub``: a_lo, a_hi, c_lo, c_hi,
-    depth, lower bound of t. Nothing is pushed when the stack is full or the box cannot be
-    halved: the box is then left unsettled (``counts[UNSETTLED]``)."""
+    (:func:`core.ray_bounds.ray_entry` on the enclosure ``centre``, ``s_u``, ``s_v`` of a
+    part around them, centred at (u0, v0)), the nearest last so that it is popped first;
+    returns the new top. Rows of ``sub``: a_lo, a_hi, c_lo, c_hi, depth, lower bound of t.
+    Nothing is pushed when the stack is full or the box cannot be halved: the box is then
+    left unsettled (``counts[UNSETTLED]``)."""
     am = 0.5 * a_lo + 0.5 * a_hi
     cm = 0.5 * c_lo + 0.5 * c_hi
     if top + 4 > sub.shape[0] or not (a_lo < am < a_hi and c_lo < cm < c_hi):
@@ -379,8 +473,8 @@ def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, tangents, fr
         q_hi = am if q % 2 == 0 else a_hi
         r_lo = c_lo if q < 2 else cm
         r_hi = cm if q < 2 else c_hi
-        t = ray_entry(centre, tangents[0:6], tangents[6:12], u0, v0, q_lo, q_hi, r_lo, r_hi,
-                      o0, o1, o2, d0, d1, d2, tmin, tmax, frame)
+        t = ray_entry(centre, s_u, s_v, u0, v0, q_lo, q_hi, r_lo, r_hi, ray.o0, ray.o1,
+                      ray.o2, ray.d0, ray.d1, ray.d2, ray.tmin, tmax, frame)
         if t == math.inf:
             continue
         # insertion: keep rows start..top ordered by decreasing t
@@ -396,24 +490,28 @@ def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, tangents, fr
 
 
 @numba.njit(**_HOT)
-def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi, v_lo, v_hi,
-           centre, tangents, frame, root, depth_max, max_iter, tol, pad, any_hit, sub, rec,
-           trial, best, counts):
+def _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, centre, s_u, s_v, frame, root,
+           settings, scratch):
     """Split a leaf [u_lo,u_hi]×[v_lo,v_hi] for one ray and restart Newton in every sub-part
     the ray may meet before ``best_t``, nearest first; a sub-part whose hit is not provably
     its only root (:func:`core.ray_bounds.regular`, :func:`_unique`) is split further, so
     that the nearest root is found. Sub-parts are first tested against the leaf's stored
-    enclosure (:func:`core.ray_bounds.ray_entry`, no kernel call), then enclosed afresh (two
-    interval-kernel calls).
+    enclosure (``centre``, ``s_u``, ``s_v``; ``frame`` its slab normals; ``root`` the
+    surface's domain) with :func:`core.ray_bounds.ray_entry`, no kernel call, then enclosed
+    afresh (two interval-kernel calls).
 
-    Returns the new best t (``best`` holds its hit fields) — unchanged when no sub-part
-    yields a converged hit nearer than ``best_t``.
+    Returns the new best t (``scratch.best`` holds its hit fields) — unchanged when no
+    sub-part yields a converged hit nearer than ``best_t``.
     """
+    point, interval, p = kernels.point, kernels.interval, kernels.p
+    o0, o1, o2, d0, d1, d2, tmin = ray.o0, ray.o1, ray.o2, ray.d0, ray.d1, ray.d2, ray.tmin
+    sub, rec, trial, best, counts = (scratch.sub, scratch.rec, scratch.trial, scratch.best,
+                                     scratch.counts)
     u0 = 0.5 * u_lo + 0.5 * u_hi
     v0 = 0.5 * v_lo + 0.5 * v_hi
     spent = counts[RETRIES]
-    top = _push_quarters(sub, 0, u_lo, u_hi, v_lo, v_hi, 1.0, centre, tangents, frame, u0,
-                         v0, o0, o1, o2, d0, d1, d2, tmin, best_t, best, counts)
+    top = _push_quarters(sub, 0, u_lo, u_hi, v_lo, v_hi, 1.0, centre, s_u, s_v, frame, u0,
+                         v0, ray, best_t, best, counts)
     while top > 0:
         top -= 1
         a_lo, a_hi, c_lo, c_hi, depth = (sub[top, 0], sub[top, 1], sub[top, 2], sub[top, 3],
@@ -422,25 +520,29 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
             continue
         counts[RETRIES] += 1
         enc.part_record_plain(point, interval, a_lo, a_hi, c_lo, c_hi, p, rec)
-        if int(rec[enc.FLAGS]) & enc.FLAG_EMPTY:
+        flags = int(rec[enc.FLAGS])
+        if flags & enc.FLAG_EMPTY:
             continue
         counts[NODES] += 1
+        # the sub-part's enclosure (Sect. 2): S0, S_u, S_v, its interval box, and its
+        # parallelogram s0 + a s_u + b s_v at its centre
+        s0_i = rec[enc.S0:enc.S0 + 6]
+        su_i = rec[enc.SU:enc.SU + 6]
+        sv_i = rec[enc.SV:enc.SV + 6]
+        box = rec[enc.BOX:enc.BOX + 6]
+        s0 = rec[enc.P0:enc.P0 + 3]
         # the ray against the sub-part's own enclosure in the ray's frame: its mean value form,
         # then its interval box (tighter on large parts)
         a_c = 0.5 * a_lo + 0.5 * a_hi
         c_c = 0.5 * c_lo + 0.5 * c_hi
-        if not (int(rec[enc.FLAGS]) & enc.FLAG_UNDEFINED) and \
-                ray_entry(rec[enc.S0:enc.S0 + 6], rec[enc.SU:enc.SU + 6], rec[enc.SV:enc.SV + 6],
-                          a_c, c_c, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1, d2, tmin,
-                          best_t, frame) == math.inf:
+        if not (flags & enc.FLAG_UNDEFINED) and \
+                ray_entry(s0_i, su_i, sv_i, a_c, c_c, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0,
+                          d1, d2, tmin, best_t, frame) == math.inf:
             continue
-        if ray_entry(rec[enc.BOX:enc.BOX + 6], _ZERO, _ZERO, a_c, c_c, a_lo, a_hi, c_lo, c_hi,
-                     o0, o1, o2, d0, d1, d2, tmin, best_t, _AXES) == math.inf:
+        if ray_entry(box, _ZERO, _ZERO, a_c, c_c, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1,
+                     d2, tmin, best_t, _AXES) == math.inf:
             continue
-        u, v, t = _start(rec[enc.P0], rec[enc.P0 + 1], rec[enc.P0 + 2], rec[enc.TU],
-                         rec[enc.TU + 1], rec[enc.TU + 2], rec[enc.TV], rec[enc.TV + 1],
-                         rec[enc.TV + 2], 0.5 * a_lo + 0.5 * a_hi, 0.5 * c_lo + 0.5 * c_hi,
-                         o0, o1, o2, d0, d1, d2)
+        u, v, t = _start(s0, rec[enc.TU:enc.TU + 3], rec[enc.TV:enc.TV + 3], a_c, c_c, ray)
         # as in a leaf, Newton may leave the sub-part by MARGIN (within the surface's domain)
         hu = MARGIN * (a_hi - a_lo)
         hv = MARGIN * (c_hi - c_lo)
@@ -449,25 +551,24 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
         if not (e_lo <= u <= e_hi and f_lo <= v <= f_hi):
             # the parallelogram is met outside (a grazing ray): start at the centre, at the
             # ray's point nearest to it
-            u, v = 0.5 * a_lo + 0.5 * a_hi, 0.5 * c_lo + 0.5 * c_hi
-            t = ((rec[enc.P0] - o0) * d0 + (rec[enc.P0 + 1] - o1) * d1
-                 + (rec[enc.P0 + 2] - o2) * d2) / (d0 * d0 + d1 * d1 + d2 * d2)
-        ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
-                            RETRY_ITERATIONS * max_iter, tol, trial, True)
+            u, v = a_c, c_c
+            t = ((s0[0] - o0) * d0 + (s0[1] - o1) * d1
+                 + (s0[2] - o2) * d2) / (d0 * d0 + d1 * d1 + d2 * d2)
+        ok, steps = _newton(point, p, ray, u, v, t, e_lo, e_hi, f_lo, f_hi,
+                            RETRY_ITERATIONS * settings.max_iter, settings.tol, trial, True)
         counts[ITERATIONS] += steps
         alone = False
         if ok:
             # the sub-part's only root? (from its record when the root is in it)
             if a_lo <= trial[U] <= a_hi and c_lo <= trial[V] <= c_hi:
-                alone = not (int(rec[enc.FLAGS]) & enc.FLAG_UNDEFINED) and \
-                    regular(rec[enc.SU:enc.SU + 6], rec[enc.SV:enc.SV + 6], d0, d1, d2)
+                alone = not (flags & enc.FLAG_UNDEFINED) and regular(su_i, sv_i, d0, d1, d2)
             else:
                 alone = _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2)
             if tmin <= trial[T] < best_t:
                 best_t = trial[T]
                 for f in range(HIT_FIELDS):
                     best[f] = trial[f]
-                if any_hit:
+                if settings.any_hit:
                     return best_t
         else:
             counts[FAILURES] += 1
@@ -477,33 +578,31 @@ def _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi,
         # mean value form, or its box where a formula is undefined in it); where a derivative
         # is unbounded no proof of uniqueness can succeed, so such sub-parts stop at
         # SINGULAR_RETRY_DEPTH, and every retry at RETRY_BUDGET sub-parts
-        singular = int(rec[enc.FLAGS]) & (enc.FLAG_UNDEFINED | enc.FLAG_UNBOUNDED)
-        if not (depth < depth_max and counts[RETRIES] - spent < RETRY_BUDGET and
+        singular = flags & (enc.FLAG_UNDEFINED | enc.FLAG_UNBOUNDED)
+        if not (depth < settings.retry_depth and counts[RETRIES] - spent < RETRY_BUDGET and
                 (depth < SINGULAR_RETRY_DEPTH or not singular)):
             _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi)    # given up: a nearer root
+        elif flags & enc.FLAG_UNDEFINED:
+            top = _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0, box, _ZERO,
+                                 _ZERO, _AXES, a_c, c_c, ray, best_t, best, counts)
         else:
-            if int(rec[enc.FLAGS]) & enc.FLAG_UNDEFINED:
-                top = _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0,
-                                     rec[enc.BOX:enc.BOX + 6], _ZERO12, _AXES, a_c, c_c,
-                                     o0, o1, o2, d0, d1, d2, tmin, best_t, best, counts)
-            else:
-                top = _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0,
-                                     rec[enc.S0:enc.S0 + 6], rec[enc.SU:enc.SV + 6], frame,
-                                     a_c, c_c, o0, o1, o2, d0, d1, d2, tmin, best_t, best, counts)
+            top = _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0, s0_i, su_i,
+                                 sv_i, frame, a_c, c_c, ray, best_t, best, counts)
     return best_t
 
 
 @numba.njit(**_HOT)
-def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre, reach, i,
-          t_in,
-          t_out, o0, o1, o2, d0, d1, d2, tmin, best_t, any_hit, max_iter, tol, retry_depth, pad,
-          sub, rec, trial, best, counts):
-    """Leaf ``i`` for one ray whose nearest hit so far is at ``best_t``: Newton from the
+def _leaf(kernels, tree, i, t_in, t_out, ray, best_t, settings, scratch):
+    """Leaf node ``i`` for one ray whose nearest hit so far is at ``best_t``: Newton from the
     leaf's parallelogram, then the proof that no nearer root is left in the leaf, or a
     retry that searches it. ``(t_in, t_out)`` is the ray's range in the leaf's slabs
-    (:func:`_enter`). Returns the new best t (``best`` holds its hit fields) — ``best_t``
-    itself when the leaf holds no nearer hit."""
-    k = leaf_index[i]
+    (:func:`_enter`). Returns the new best t (``scratch.best`` holds its hit fields) —
+    ``best_t`` itself when the leaf holds no nearer hit."""
+    o0, o1, o2, d0, d1, d2, tmin = ray.o0, ray.o1, ray.o2, ray.d0, ray.d1, ray.d2, ray.tmin
+    trial, best, counts = scratch.trial, scratch.best, scratch.counts
+    node = tree.nodes[i]
+    leaf = tree.leaves[node.leaf]
+    domain = tree.domain
     u_lo, u_hi, v_lo, v_hi = domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3]
     # Newton may leave the leaf by MARGIN of its widths (within the surface's domain):
     # any converged root is a true hit, and every nearer root lies in a leaf that the
@@ -513,21 +612,21 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
     # kernel call): a leaf that holds no point of the ray before the best hit needs no Newton.
     # Where the leaf's slabs are its parallelepiped's this almost never excludes more than
     # the slab test did (0.01 leaves per hit ray on the torus, for 1.3 entered) and is
-    # skipped; where the node kept its axis box (dirs = I) the leaf's parallelogram in the
-    # ray's frame is the tighter test.
+    # skipped; where the node kept its axis box (directions = I) the leaf's parallelogram in
+    # the ray's frame is the tighter test.
     u0 = 0.5 * u_lo + 0.5 * u_hi
     v0 = 0.5 * v_lo + 0.5 * v_hi
     lo_t = max(tmin, t_in)
     hi_t = t_out + 4.0 * _UNIT * abs(t_out) + TINY
-    boxed = dirs[i, 0, 0] == 1.0 and dirs[i, 1, 1] == 1.0 and dirs[i, 2, 2] == 1.0
-    if boxed and leaf_entry(centre, tangents, k, u0, v0, u_lo, u_hi, v_lo, v_hi, o0, o1, o2,
-                            d0, d1, d2, lo_t, min(best_t, hi_t)) == math.inf:
+    m = node.directions
+    boxed = m[0, 0] == 1.0 and m[1, 1] == 1.0 and m[2, 2] == 1.0
+    if boxed and leaf_entry(leaf.centre, leaf.tangent_u, leaf.tangent_v, u0, v0, u_lo, u_hi,
+                            v_lo, v_hi, o0, o1, o2, d0, d1, d2, lo_t,
+                            min(best_t, hi_t)) == math.inf:
         return best_t
-    u, v, t = _start(approx[k, 0], approx[k, 1], approx[k, 2], approx[k, 3],
-                     approx[k, 4], approx[k, 5], approx[k, 6], approx[k, 7],
-                     approx[k, 8], approx[k, 9], approx[k, 10], o0, o1, o2, d0, d1, d2)
-    ok, steps = _newton(point, p, o0, o1, o2, d0, d1, d2, u, v, t, e_lo, e_hi, f_lo, f_hi,
-                        max_iter, tol, trial)
+    u, v, t = _start(leaf.s0, leaf.s_u, leaf.s_v, leaf.anchor[0], leaf.anchor[1], ray)
+    ok, steps = _newton(kernels.point, kernels.p, ray, u, v, t, e_lo, e_hi, f_lo, f_hi,
+                        settings.max_iter, settings.tol, trial)
     counts[ITERATIONS] += steps
     inside = False
     nearer = False
@@ -538,17 +637,13 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
             for f in range(HIT_FIELDS):
                 best[f] = trial[f]
             nearer = True
-            if any_hit:
+            if settings.any_hit:
                 return best_t
     else:
         counts[FAILURES] += 1
     # 1. the root found lies in the leaf and is its only one (stored S_u, S_v)
-    alone = inside and regular_bounds(tangents[k, 0], tangents[k, 1], tangents[k, 2],
-                                      tangents[k, 3], tangents[k, 4], tangents[k, 5],
-                                      tangents[k, 6], tangents[k, 7], tangents[k, 8],
-                                      tangents[k, 9], tangents[k, 10], tangents[k, 11],
-                                      d0, d1, d2)
-    if retry_depth == 0:                  # no further proofs: an unproven leaf stays open
+    alone = inside and regular(leaf.tangent_u, leaf.tangent_v, d0, d1, d2)
+    if settings.retry_depth == 0:         # no further proofs: an unproven leaf stays open
         if not alone:
             _unsettle(counts, best, u_lo, u_hi, v_lo, v_hi)
         return best_t
@@ -558,28 +653,31 @@ def _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre
     if alone:
         return best_t
     # 2. the leaf holds no point of the ray before the new best hit
-    if nearer and leaf_entry(centre, tangents, k, u0, v0, u_lo, u_hi, v_lo, v_hi, o0, o1, o2,
-                             d0, d1, d2, lo_t, min(best_t, hi_t)) == math.inf:
+    if nearer and leaf_entry(leaf.centre, leaf.tangent_u, leaf.tangent_v, u0, v0, u_lo, u_hi,
+                             v_lo, v_hi, o0, o1, o2, d0, d1, d2, lo_t,
+                             min(best_t, hi_t)) == math.inf:
         return best_t
     # 3. the root found lies beside the leaf and is the only one of the widened region (the
     # derivatives over it stored by the tree: no kernel call)
-    if ok and not inside and regular(reach[k, 0:6], reach[k, 6:12], d0, d1, d2):
+    if ok and not inside and regular(leaf.reach_u, leaf.reach_v, d0, d1, d2):
         return best_t
     # 4. split the leaf for this ray
-    return _retry(point, interval, p, o0, o1, o2, d0, d1, d2, tmin, best_t, u_lo, u_hi, v_lo,
-                  v_hi, centre[k], tangents[k], dirs[i], domain[0], retry_depth, max_iter, tol,
-                  pad, any_hit, sub, rec, trial, best, counts)
+    return _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, leaf.centre, leaf.tangent_u,
+                  leaf.tangent_v, m, domain[0], settings, scratch)
 
 
 @numba.njit(**_HOT)
-def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
-              centre, reach, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit, max_iter, tol,
-              retry_depth, pad, stack, tstack, sub, rec, trial, best, counts):
-    """The nearest hit of one ray (``best``, t = inf for a miss); counters added to
-    ``counts``. With ``any_hit``, the first hit found in [tmin, tmax) (shadow rays)."""
+def trace_one(kernels, tree, ray, settings, scratch):
+    """The nearest hit of one ray (``scratch.best``, t = inf for a miss); counters added to
+    ``scratch.counts``. With ``settings.any_hit``, the first hit found in [tmin, tmax)
+    (shadow rays). Nearest first (Sect. 4): the nearer child is popped first, and a node
+    that begins beyond the best hit so far is skipped."""
+    nodes = tree.nodes
+    stack, tstack, best, counts = scratch.stack, scratch.tstack, scratch.best, scratch.counts
+    tmin, pad = ray.tmin, settings.pad
     best[T] = math.inf
-    best_t = tmax
-    t0, t1 = _enter(dirs, slabs, 0, o0, o1, o2, d0, d1, d2, pad)
+    best_t = ray.tmax
+    t0, t1 = _enter(nodes, 0, ray, pad)
     counts[NODES] += 1
     if t0 > t1 or t1 < tmin or t0 > best_t:
         return False
@@ -592,11 +690,11 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
         i = stack[top]
         if tstack[top, 0] > best_t:
             continue
-        c = children[i, 0]
+        c = nodes[i].child
         if c >= 0:
             # both children's ranges; push the farther first so the nearer is popped next
-            a0, a1 = _enter(dirs, slabs, c, o0, o1, o2, d0, d1, d2, pad)
-            b0, b1 = _enter(dirs, slabs, c + 1, o0, o1, o2, d0, d1, d2, pad)
+            a0, a1 = _enter(nodes, c, ray, pad)
+            b0, b1 = _enter(nodes, c + 1, ray, pad)
             counts[NODES] += 2
             hit_a = a0 <= a1 and a1 >= tmin and a0 <= best_t
             hit_b = b0 <= b1 and b1 >= tmin and b0 <= best_t
@@ -615,20 +713,18 @@ def trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, app
                 stack[top], tstack[top, 0], tstack[top, 1] = c + 1, b0, b1
                 top += 1
             continue
-        new_t = _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
-                      reach, i, tstack[top, 0], tstack[top, 1], o0, o1, o2, d0, d1, d2, tmin,
-                      best_t, any_hit, max_iter, tol, retry_depth, pad, sub, rec, trial, best,
-                      counts)
+        new_t = _leaf(kernels, tree, i, tstack[top, 0], tstack[top, 1], ray, best_t, settings,
+                      scratch)
         if new_t < best_t:
             best_t = new_t
             found = True
-            if any_hit:
+            if settings.any_hit:
                 return True
     return found
 
 
 @numba.njit(inline="always", **_HOT)
-def _cone_enter(dirs, slabs, i, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad):
+def _cone_enter(nodes, i, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad):
     """``(t0, t1)``: bounds of the t at which any ray ``o + t d`` with d in the box
     ``[d_lo, d_hi]`` (and t in [tmin, tmax], tmin >= 0) can be inside node i's slabs;
     t0 > t1 when none can. For each slab, with M = m·d over the box (an interval) and the
@@ -639,14 +735,17 @@ def _cone_enter(dirs, slabs, i, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad):
     rounding of m·o, m·d and the sums, whatever ``pad`` is), every quotient by 4u: the
     bounds hold in exact arithmetic.
     With ``tmin >= 0`` only."""
+    node = nodes[i]
+    m = node.directions
+    slab = node.slabs
     t0 = tmin
     t1 = tmax
     for k in range(3):
-        lo = slabs[i, k, 0]
-        hi = slabs[i, k, 1]
+        lo = slab[k, 0]
+        hi = slab[k, 1]
         if not lo <= hi:                 # an empty part
             return math.inf, -math.inf
-        m0, m1, m2 = dirs[i, k, 0], dirs[i, k, 1], dirs[i, k, 2]
+        m0, m1, m2 = m[k, 0], m[k, 1], m[k, 2]
         x0, y0 = m0 * d_lo[0], m0 * d_hi[0]
         x1, y1 = m1 * d_lo[1], m1 * d_hi[1]
         x2, y2 = m2 * d_lo[2], m2 * d_hi[2]
@@ -682,17 +781,17 @@ def _cone_enter(dirs, slabs, i, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad):
 
 
 @numba.njit(**_HOT)
-def _tile_leaves(dirs, slabs, children, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad, budget, stack,
-                 leaves, entry):
+def _tile_leaves(nodes, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad, budget, stack, leaves,
+                 entry):
     """The leaves that some ray of a tile (one origin, directions in the box
     ``[d_lo, d_hi]``) can enter, in ``leaves[:n]`` ordered by ``entry`` (a lower bound of
     the t at which any of the tile's rays enters each, :func:`_cone_enter`). Returns
     ``(n, nodes tested)``; n = -1 when more leaves than ``leaves`` holds or more than
     ``budget`` nodes were tested (a tile too wide to gain from one walk)."""
-    t0, t1 = _cone_enter(dirs, slabs, 0, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad)
+    t0, t1 = _cone_enter(nodes, 0, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad)
     if not t0 <= t1:
         return 0, 1
-    if children[0, 0] < 0:               # the root is the only part
+    if nodes[0].child < 0:               # the root is the only part
         leaves[0] = 0
         entry[0] = t0
         return 1, 1
@@ -703,16 +802,15 @@ def _tile_leaves(dirs, slabs, children, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad,
     while top > 0:
         top -= 1
         i = stack[top]
-        c = children[i, 0]
+        c = nodes[i].child
         if c >= 0:
             for child in range(c, c + 2):
-                a0, a1 = _cone_enter(dirs, slabs, child, o0, o1, o2, d_lo, d_hi, tmin, tmax,
-                                     pad)
+                a0, a1 = _cone_enter(nodes, child, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad)
                 tested += 1
                 if tested > budget:
                     return -1, tested
                 if a0 <= a1:
-                    if children[child, 0] >= 0:
+                    if nodes[child].child >= 0:
                         if top >= stack.shape[0]:
                             return -1, tested
                         stack[top] = child
@@ -733,17 +831,19 @@ def _tile_leaves(dirs, slabs, children, o0, o1, o2, d_lo, d_hi, tmin, tmax, pad,
 
 
 @numba.njit(**_HOT)
-def _tile_slabs(dirs, slabs, leaves, n, o0, o1, o2, pad, shifted):
+def _tile_slabs(nodes, leaves, n, o0, o1, o2, pad, shifted):
     """For the tile's leaves ``leaves[:n]``, what :func:`_enter` computes from the shared
     origin alone, once for the tile: per slab k the direction m and the padded slab's ends
     less m·o, ``shifted[j] = (m, lo − e − m·o, hi + e − m·o) × 3`` (the same operations in
     the same order, so :func:`_enter_shifted` gives :func:`_enter`'s very numbers)."""
     for j in range(n):
-        i = leaves[j]
+        node = nodes[leaves[j]]
+        m = node.directions
+        slab = node.slabs
         for k in range(3):
-            m0, m1, m2 = dirs[i, k, 0], dirs[i, k, 1], dirs[i, k, 2]
-            lo = slabs[i, k, 0]
-            hi = slabs[i, k, 1]
+            m0, m1, m2 = m[k, 0], m[k, 1], m[k, 2]
+            lo = slab[k, 0]
+            hi = slab[k, 1]
             mo = m0 * o0 + m1 * o1 + m2 * o2
             e = pad * (abs(mo) + abs(lo) + abs(hi)) + TINY
             lo -= e
@@ -769,31 +869,29 @@ def _enter_shifted(shifted, j, d0, d1, d2):
 
 
 @numba.njit(**_HOT)
-def trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
-                 reach, leaves, entry, shifted, n, o0, o1, o2, d0, d1, d2, tmin, tmax, any_hit,
-                 max_iter, tol, retry_depth, pad, sub, rec, trial, best, counts):
+def trace_listed(kernels, tree, ray, settings, scratch, n):
     """:func:`trace_one` for a ray of a tile: instead of the tree, the tile's leaves
-    ``leaves[:n]`` (:func:`_tile_leaves`, ordered by a lower bound ``entry`` of the t at
-    which any ray of the tile enters them), each tested with the ray's own slab test
-    (:func:`_enter_shifted`); the walk stops at the first leaf that begins beyond the best
-    hit."""
-    best[T] = math.inf
-    best_t = tmax
+    ``scratch.leaves[:n]`` (:func:`_tile_leaves`, ordered by a lower bound
+    ``scratch.entry`` of the t at which any ray of the tile enters them), each tested with
+    the ray's own slab test (:func:`_enter_shifted`); the walk stops at the first leaf that
+    begins beyond the best hit."""
+    leaves, entry, shifted = scratch.leaves, scratch.entry, scratch.shifted
+    counts = scratch.counts
+    scratch.best[T] = math.inf
+    best_t = ray.tmax
     found = False
     for j in range(n):
         if entry[j] > best_t:
             break
-        t0, t1 = _enter_shifted(shifted, j, d0, d1, d2)
+        t0, t1 = _enter_shifted(shifted, j, ray.d0, ray.d1, ray.d2)
         counts[NODES] += 1
-        if not (t0 <= t1 and t1 >= tmin and t0 <= best_t):
+        if not (t0 <= t1 and t1 >= ray.tmin and t0 <= best_t):
             continue
-        new_t = _leaf(point, interval, p, domain, dirs, leaf_index, approx, tangents, centre,
-                      reach, leaves[j], t0, t1, o0, o1, o2, d0, d1, d2, tmin, best_t, any_hit,
-                      max_iter, tol, retry_depth, pad, sub, rec, trial, best, counts)
+        new_t = _leaf(kernels, tree, leaves[j], t0, t1, ray, best_t, settings, scratch)
         if new_t < best_t:
             best_t = new_t
             found = True
-            if any_hit:
+            if settings.any_hit:
                 return True
     return found
 
@@ -880,65 +978,61 @@ def tile_cells(directions, c0, c1, c2, e, f):
     return order, starts
 
 
-_TRACE_SIG = types.void(
-    POINT_FN, INTERVAL_FN, types.float64[::1],
-    types.float64[:, ::1], types.float64[:, :, ::1], types.float64[:, :, ::1],
-    types.int32[:, ::1], types.int32[::1], types.float64[:, ::1], types.float64[:, ::1],
-    types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1],
-    types.float64[::1], types.float64[::1], types.boolean, types.int64, types.float64[::1],
-    types.int64, types.float64, types.boolean, types.int64[::1], types.int64[::1],
-    types.float64[:, ::1], types.int64[:, ::1], types.float64[:, ::1], types.uint8[::1])
+#: The types of :class:`core.tree.TreeRecords`, :class:`Rays`, :class:`Settings` and
+#: :class:`Results` as :func:`trace` passes them.
+_RECORDS_T = numba.typeof(TreeRecords(np.empty(0, NODE), np.empty(0, LEAF), np.empty((0, 4))))
+_RAYS_T = numba.typeof(Rays(np.empty((0, 3)), np.empty((0, 3)), np.empty(0), np.empty(0)))
+_SETTINGS_T = numba.typeof(Settings(False, 0, np.empty(2), 0, 0.0, False))
+_RESULTS_T = numba.typeof(Results(np.empty((0, HIT_FIELDS)),
+                                  np.empty((0, COUNT_FIELDS), np.int64), np.empty((0, 4))))
+_TRACE_SIG = types.void(POINT_FN, INTERVAL_FN, types.float64[::1], _RECORDS_T, _RAYS_T,
+                        _SETTINGS_T, types.int64[::1], types.int64[::1], _RESULTS_T,
+                        types.uint8[::1])
 
 
 @numba.njit(**_HOT)
-def _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
-                tangents, centre, reach, origins, directions, tmin, tmax, any_hit, max_iter, tol,
-                retry_depth, pad, tiles, order, r0, r1, hits, counts, loose, stack, tstack, sub,
-                rec, trial, best, cnt, leaves, entry, shifted, d_lo, d_hi):
+def _trace_tile(kernels, tree, rays, settings, order, r0, r1, results, scratch):
     """Rays ``order[r0:r1]``: one walk of the tree for them all where they form a tile
-    (:func:`_tile`, :func:`_tile_leaves`), else each ray's own traversal; results to
-    ``hits``, ``counts`` and ``loose`` (the hull of each ray's unsettled parts, empty as
-    ``(inf, -inf, inf, -inf)``). The other arrays are scratch space."""
+    (:func:`_tile`, :func:`_tile_leaves`), else each ray's own traversal; to ``results``
+    their hits, counts and loose hulls (the hull of each ray's unsettled parts, empty as
+    ``(inf, -inf, inf, -inf)``)."""
+    origins, directions = rays.origins, rays.directions
+    best, cnt = scratch.best, scratch.counts
     first = order[r0]
+    o0, o1, o2 = origins[first, 0], origins[first, 1], origins[first, 2]
     listed = -1
     walked = 0
-    if tiles:
-        ok, lo_t, hi_t = _tile(origins, directions, tmin, tmax, order, r0, r1, d_lo, d_hi)
+    if settings.tiles:
+        ok, lo_t, hi_t = _tile(origins, directions, rays.tmin, rays.tmax, order, r0, r1,
+                               scratch.d_lo, scratch.d_hi)
         if ok:
-            listed, walked = _tile_leaves(dirs, slabs, children, origins[first, 0],
-                                          origins[first, 1], origins[first, 2], d_lo, d_hi,
-                                          lo_t, hi_t, pad, TILE_BUDGET * (r1 - r0), stack,
-                                          leaves, entry)
-            _tile_slabs(dirs, slabs, leaves, listed, origins[first, 0], origins[first, 1],
-                        origins[first, 2], pad, shifted)
+            listed, walked = _tile_leaves(tree.nodes, o0, o1, o2, scratch.d_lo, scratch.d_hi,
+                                          lo_t, hi_t, settings.pad, TILE_BUDGET * (r1 - r0),
+                                          scratch.stack, scratch.leaves, scratch.entry)
+            _tile_slabs(tree.nodes, scratch.leaves, listed, o0, o1, o2, settings.pad,
+                        scratch.shifted)
     for q in range(r0, r1):
         r = order[q]
         for f in range(COUNT_FIELDS):
             cnt[f] = 0
         best[LOOSE], best[LOOSE + 1] = math.inf, -math.inf
         best[LOOSE + 2], best[LOOSE + 3] = math.inf, -math.inf
+        ray = Ray(origins[r, 0], origins[r, 1], origins[r, 2], directions[r, 0],
+                  directions[r, 1], directions[r, 2], rays.tmin[r], rays.tmax[r])
         if listed >= 0:
             # the tile's shared walk: its root test for every ray, the rest shared
             share = walked - 1
             cnt[NODES] = 1 + share // (r1 - r0) + (1 if q - r0 < share % (r1 - r0) else 0)
-            trace_listed(point, interval, p, domain, dirs, leaf_index, approx, tangents,
-                         centre, reach, leaves, entry, shifted, listed, origins[r, 0],
-                         origins[r, 1], origins[r, 2], directions[r, 0], directions[r, 1],
-                         directions[r, 2], tmin[r], tmax[r], any_hit, max_iter, tol,
-                         retry_depth, pad, sub, rec, trial, best, cnt)
+            trace_listed(kernels, tree, ray, settings, scratch, listed)
         else:
-            trace_one(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
-                      tangents, centre, reach, origins[r, 0], origins[r, 1], origins[r, 2],
-                      directions[r, 0], directions[r, 1], directions[r, 2], tmin[r], tmax[r],
-                      any_hit, max_iter, tol, retry_depth, pad, stack, tstack, sub, rec,
-                      trial, best, cnt)
-        hits[r, 0] = best[T]
+            trace_one(kernels, tree, ray, settings, scratch)
+        results.hits[r, 0] = best[T]
         for f in range(1, HIT_FIELDS):
-            hits[r, f] = best[f] if best[T] < math.inf else math.nan
+            results.hits[r, f] = best[f] if best[T] < math.inf else math.nan
         for f in range(COUNT_FIELDS):
-            counts[r, f] = cnt[f]
+            results.counts[r, f] = cnt[f]
         for f in range(4):
-            loose[r, f] = best[LOOSE + f]
+            results.loose[r, f] = best[LOOSE + f]
 
 
 #: Tiles per parallel work item (its scratch arrays are allocated once).
@@ -946,34 +1040,19 @@ GROUP = 8
 
 
 @njit_first_class(_TRACE_SIG, parallel=True, nogil=True, **_JIT)
-def _trace(point, interval, p, domain, dirs, slabs, children, leaf_index, approx, tangents,
-           centre, reach, origins, directions, tmin, tmax, any_hit, max_iter, tol, retry_depth, pad,
-           tiles, order, starts, hits, counts, loose, abort):
+def _trace(point, interval, p, tree, rays, settings, order, starts, results, abort):
     """All tiles ``order[starts[c]:starts[c + 1]]``, in parallel groups of :data:`GROUP`.
     Runs without the GIL; a nonzero ``abort[0]`` (set by :func:`_interruptible`) stops it
     at the next tile, leaving the rays not yet traced undefined."""
+    kernels = SurfaceKernels(point, interval, p)
     n_tiles = starts.shape[0] - 1
     for g in prange((n_tiles + GROUP - 1) // GROUP):
-        stack = np.empty(STACK, np.int64)
-        tstack = np.empty((STACK, 2))
-        sub = np.empty((RETRY_STACK, 6))
-        rec = np.empty(enc.RECORD)
-        trial = np.empty(HIT_FIELDS)
-        best = np.empty(BEST_FIELDS)
-        cnt = np.zeros(COUNT_FIELDS, np.int64)
-        leaves = np.empty(TILE_LEAVES, np.int64)
-        entry = np.empty(TILE_LEAVES)
-        shifted = np.empty((TILE_LEAVES, 15))
-        d_lo = np.empty(3)
-        d_hi = np.empty(3)
+        scratch = _scratch(STACK)
         for c in range(g * GROUP, min(n_tiles, (g + 1) * GROUP)):
             if abort[0] != 0:
                 break
-            _trace_tile(point, interval, p, domain, dirs, slabs, children, leaf_index, approx,
-                        tangents, centre, reach, origins, directions, tmin, tmax, any_hit, max_iter,
-                        tol, retry_depth, pad, tiles, order, starts[c], starts[c + 1], hits,
-                        counts, loose, stack, tstack, sub, rec, trial, best, cnt, leaves, entry,
-                        shifted, d_lo, d_hi)
+            _trace_tile(kernels, tree, rays, settings, order, starts[c], starts[c + 1],
+                        results, scratch)
 
 
 def tiles_of(origins, directions, tiles: bool = True):
@@ -1062,12 +1141,10 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
     order, starts = tiles_of(o, d, options.tiles)
     loose = np.empty((n, 4))
     p = np.ascontiguousarray(p, dtype=np.float64)
-    _interruptible(_trace, n, kernels.point, kernels.interval, p, tree.domain,
-                   tree.directions, tree.slabs, tree.children, tree.leaf_index, tree.approx,
-                   tree.tangents, tree.centre, tree.reach, o, d, lo, hi, bool(any_hit),
-                   int(options.max_iterations), tol, int(options.retry_depth),
-                   float(options.slab_pad), bool(options.tiles), order, starts, hits, counts,
-                   loose)
+    settings = Settings(bool(any_hit), int(options.max_iterations), tol,
+                        int(options.retry_depth), float(options.slab_pad), bool(options.tiles))
+    _interruptible(_trace, n, kernels.point, kernels.interval, p, tree.records,
+                   Rays(o, d, lo, hi), settings, order, starts, Results(hits, counts, loose))
     if options.retry_depth > 0 and not any_hit:
         _settle(kernels, p, o, d, lo, hi, hits, counts, loose)
     return hits, counts
@@ -1218,7 +1295,8 @@ def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, option
     out = {"visited": [], "entered": [], "leaves": [], "hit": None}
     best_t = tmax
     stack = [(0, -math.inf)]
-    t0, t1 = _enter(tree.directions, tree.slabs, 0, *o, *d, pad)
+    ray = Ray(*o, *d, tmin, tmax)
+    t0, t1 = _enter(tree.nodes, 0, ray, pad)
     out["visited"].append(0)
     if t0 > t1 or t1 < tmin:
         return out
@@ -1231,7 +1309,7 @@ def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, option
         if c >= 0:
             ranges = []
             for k in (c, c + 1):
-                a, b = _enter(tree.directions, tree.slabs, k, *o, *d, pad)
+                a, b = _enter(tree.nodes, k, ray, pad)
                 out["visited"].append(k)
                 if a <= b and b >= tmin and a <= best_t:
                     ranges.append((a, k))
@@ -1240,15 +1318,14 @@ def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, option
             continue
         k = int(tree.leaf_index[i])
         u_lo, u_hi, v_lo, v_hi = tree.domain[i]
-        ap = tree.approx[k]
-        u, v, t = _start(*ap, *o, *d)             # at the parallelogram's point ap[9:11]
+        leaf = tree.leaf_records[k]
+        u, v, t = _start(leaf["s0"], leaf["s_u"], leaf["s_v"], *leaf["anchor"], ray)
         box = newton_region(tree.domain, i, MARGIN)
         path = [(float(u), float(v), float(t))]
         converged = False
         for steps in range(1, options.max_iterations + 1):
             res = np.empty(HIT_FIELDS)
-            ok, n = _newton(kernels.point, p, *o, *d, u, v, t, *box, steps,
-                            np.array(tol), res)
+            ok, n = _newton(kernels.point, p, ray, u, v, t, *box, steps, np.array(tol), res)
             path.append((float(res[U]), float(res[V]), float(res[T])))
             if ok:
                 converged = True

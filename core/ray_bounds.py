@@ -210,18 +210,16 @@ def ray_entry(centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1
 
 
 @numba.njit(**_JIT)
-def leaf_entry(centre, tangents, k, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1, d2,
-               tmin, tmax):
-    """:func:`ray_entry` in the ray's own frame only, for leaf ``k`` of a tree (S0 =
-    ``centre[k]``, S_u, S_v = ``tangents[k]``): the caller has intersected [tmin, tmax) with
-    the leaf's own slab range (the tree's slab test), which is what the frame slabs would
-    add."""
-    t_lo, t_hi = _own_frame(centre[k, 0], centre[k, 1], centre[k, 2], centre[k, 3],
-                            centre[k, 4], centre[k, 5], tangents[k, 0], tangents[k, 1],
-                            tangents[k, 2], tangents[k, 3], tangents[k, 4], tangents[k, 5],
-                            tangents[k, 6], tangents[k, 7], tangents[k, 8], tangents[k, 9],
-                            tangents[k, 10], tangents[k, 11], u0, v0, a_lo, a_hi, c_lo, c_hi,
-                            o0, o1, o2, d0, d1, d2, tmin, tmax)
+def leaf_entry(centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1, d2, tmin,
+               tmax):
+    """:func:`ray_entry` in the ray's own frame only, for a leaf of a tree (S0 = ``centre``,
+    S_u = ``su``, S_v = ``sv``: its record's, :data:`core.tree.LEAF`): the caller has
+    intersected [tmin, tmax) with the leaf's own slab range (the tree's slab test), which is
+    what the frame slabs would add."""
+    t_lo, t_hi = _own_frame(centre[0], centre[1], centre[2], centre[3], centre[4], centre[5],
+                            su[0], su[1], su[2], su[3], su[4], su[5], sv[0], sv[1], sv[2],
+                            sv[3], sv[4], sv[5], u0, v0, a_lo, a_hi, c_lo, c_hi, o0, o1, o2,
+                            d0, d1, d2, tmin, tmax)
     if t_hi < tmin or t_lo >= tmax or t_lo > t_hi:
         return math.inf
     return max(t_lo, tmin)

@@ -15,8 +15,12 @@ the enclosures of its halves" (Sect. 4). The extents come from the same rigorous
 bounds (Eq. 2.7) of the descendants, evaluated along the parent's directions, so a reduced slab
 is still outward-rounded and never wider than before.
 
-The tree is a set of flat numpy arrays (structure of arrays) in breadth-first order: a node's
-children come after it and next to each other, which numba traverses with a fixed stack.
+The tree is flat, in breadth-first order: a node's children come after it and next to each
+other, which numba traverses with a fixed stack. What the traversal reads of a node — its slab
+normals and bounds, its first child and its leaf row — is one record (:data:`NODE`, numpy's
+structured dtype, 128 bytes: two cache lines), what a leaf's Newton start and proofs read one
+record of the leaf (:data:`LEAF`), as pbrt flattens its tree into ``LinearBVHNode`` records;
+numba reads their fields by name.
 The limits of :class:`core.config.TreeOptions` end the subdivision where they must; each part
 they stop is counted (:attr:`Tree.limits`), never silently dropped.
 """
@@ -26,6 +30,8 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -441,6 +447,54 @@ def _box_is_tighter(m, bounds, box):
     return v_box < v_slab
 
 
+#: A node's record: what the traversal reads of it together (:func:`core.intersect.trace_one`).
+#: ``directions`` (3, 3): slab normals (rows), Sect. 2; ``slabs`` (3, 2): slab bounds;
+#: ``child``: its first half (the second is ``child + 1``), -1 for a leaf; ``leaf``: its row
+#: of the leaf records, -1 for an inner node.
+NODE = np.dtype([("directions", np.float64, (3, 3)), ("slabs", np.float64, (3, 2)),
+                 ("child", np.int32), ("leaf", np.int32)], align=True)
+#: A leaf's record: what the tracer reads of a leaf it enters (:func:`core.intersect._leaf`).
+#: The parallelogram ``s0 + a s_u + b s_v`` taken at ``anchor`` = (u_a, v_a), Newton's start
+#: (Sect. 4); the interval vectors (bounds x_lo, x_hi, y_lo, y_hi, z_lo, z_hi)
+#: ``tangent_u``, ``tangent_v`` ⊇ S_u, S_v over the leaf, ``centre`` ⊇ s at the leaf's centre
+#: (the mean value form of Eq. 2.7), ``reach_u``, ``reach_v`` ⊇ S_u, S_v over its Newton region
+#: (:func:`newton_region`). All float64, in this order: :class:`Tree`'s ``approx``,
+#: ``tangents``, ``centre`` and ``reach`` are views of consecutive fields.
+LEAF = np.dtype([("s0", np.float64, (3,)), ("s_u", np.float64, (3,)),
+                 ("s_v", np.float64, (3,)), ("anchor", np.float64, (2,)),
+                 ("tangent_u", np.float64, (6,)), ("tangent_v", np.float64, (6,)),
+                 ("centre", np.float64, (6,)),
+                 ("reach_u", np.float64, (6,)), ("reach_v", np.float64, (6,))], align=True)
+
+
+class TreeRecords(NamedTuple):
+    """What the tracer reads of a tree (:attr:`Tree.records`): the :data:`NODE` records, the
+    :data:`LEAF` records and the parameter domains ``[u_lo, u_hi, v_lo, v_hi]`` of the nodes
+    (the root's, ``domain[0]``, is the surface's)."""
+
+    nodes: np.ndarray
+    leaves: np.ndarray
+    domain: np.ndarray
+
+
+def _columns(records: np.ndarray, first: str, last: str) -> np.ndarray:
+    """The float64 fields ``first`` .. ``last`` (consecutive) of every record as one
+    ``(n, k)`` view of the records' memory."""
+    fields = records.dtype.fields
+    start = fields[first][1]
+    stop = fields[last][1] + fields[last][0].itemsize
+    floats = records.view(np.float64).reshape(len(records), records.dtype.itemsize // 8)
+    return floats[:, start // 8:stop // 8]
+
+
+def _canonical(a: np.ndarray, dtype: np.dtype, name: str) -> np.ndarray:
+    """``a`` as an array of ``dtype`` itself (a file keeps a dtype's fields, not its
+    alignment flag, which numba's types tell apart); ValueError for other fields."""
+    if not (isinstance(a, np.ndarray) and a.ndim == 1 and a.dtype == dtype):
+        raise ValueError(f"Tree.{name} must be a 1-d array of {dtype}")
+    return np.ascontiguousarray(a).view(dtype)
+
+
 #: Fractions of a leaf's widths: the grid of points searched for a finite Newton start where
 #: the leaf's centre is no point of the surface (a formula undefined there) or overflows.
 ANCHOR_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
@@ -499,18 +553,31 @@ def surface_scale(kernels, u, v, params, n: int = 33) -> float:
 
 @dataclass
 class Tree:
-    """The tree of parts of one surface, as flat arrays (N nodes, L leaves), breadth first.
+    """The tree of parts of one surface (N nodes, L leaves), breadth first.
 
     Attributes
     ----------
     domain : (N, 4) float64  ``[u_lo, u_hi, v_lo, v_hi]`` of each part
-    directions : (N, 3, 3) float64  slab normals (rows), Sect. 2
-    slabs : (N, 3, 2) float64  slab bounds, reduced if ``options.reduce``
-    children : (N, 2) int32  the two halves, -1 for a leaf (``children[i, 1] = children[i, 0]+1``)
+    nodes : (N,) :data:`NODE`  each node's slabs and links, as the traversal reads them
     parent : (N,) int32  -1 for the root
     level : (N,) int16  depth, the root is 0
     flags : (N,) uint8  FLAG_* of :mod:`core.enclosure` and LIMIT_* of this module
-    leaf_index : (N,) int32  row of ``approx`` for a leaf, -1 for an inner node
+    leaf_records : (L,) :data:`LEAF`  each leaf's parallelogram and interval data
+    options : TreeOptions
+    params : (P,) float64  the parameter values it was built for
+    scale : float  the surface's size (:func:`surface_scale`)
+    build_seconds : float
+    limits : dict  parts stopped by each limit (``max_depth``, ``min_width``, ``max_parts``)
+    volumes : dict  per-level sums (see :meth:`levels`)
+
+    Views of the records, for every reader but the tracer:
+
+    directions : (N, 3, 3) float64  slab normals (rows), Sect. 2
+    slabs : (N, 3, 2) float64  slab bounds, reduced if ``options.reduce``
+    children : (N, 2) int32  the two halves, -1 for a leaf (``children[i, 1] = children[i, 0]+1``;
+        read-only, derived from the nodes' ``child``)
+    leaf_index : (N,) int32  row of the leaf records (and of ``approx``) for a leaf, -1 for an
+        inner node
     approx : (L, 11) float64  a leaf's parallelogram: s0, s_u, s_v at the point (u_a, v_a)
         of columns 9 and 10, its centre (or, where s is not finite there, the nearest point
         where it is: :func:`_anchor_where_not_finite`); the tracer's Newton start
@@ -524,32 +591,64 @@ class Tree:
     reach : (L, 12) float64  a leaf's interval derivatives S_u, S_v over its Newton region
         (:func:`newton_region`, laid out as ``tangents``): the tracer proves with them that a
         root Newton found beside the leaf is the only one of the region, so none is in the leaf
-    options : TreeOptions
-    params : (P,) float64  the parameter values it was built for
-    scale : float  the surface's size (:func:`surface_scale`)
-    build_seconds : float
-    limits : dict  parts stopped by each limit (``max_depth``, ``min_width``, ``max_parts``)
-    volumes : dict  per-level sums (see :meth:`levels`)
     """
 
     domain: np.ndarray
-    directions: np.ndarray
-    slabs: np.ndarray
-    children: np.ndarray
+    nodes: np.ndarray
     parent: np.ndarray
     level: np.ndarray
     flags: np.ndarray
-    leaf_index: np.ndarray
-    approx: np.ndarray
-    tangents: np.ndarray
-    centre: np.ndarray
-    reach: np.ndarray
+    leaf_records: np.ndarray
     options: TreeOptions
     params: np.ndarray
     scale: float
     build_seconds: float
     limits: dict = field(default_factory=dict)
     volumes: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.nodes = _canonical(self.nodes, NODE, "nodes")
+        self.leaf_records = _canonical(self.leaf_records, LEAF, "leaf_records")
+
+    @property
+    def records(self) -> TreeRecords:
+        """The arrays the tracer reads (:class:`TreeRecords`)."""
+        return TreeRecords(self.nodes, self.leaf_records, self.domain)
+
+    @property
+    def directions(self) -> np.ndarray:
+        return self.nodes["directions"]
+
+    @property
+    def slabs(self) -> np.ndarray:
+        return self.nodes["slabs"]
+
+    @cached_property
+    def children(self) -> np.ndarray:
+        child = self.nodes["child"]
+        out = np.stack([child, np.where(child >= 0, child + 1, -1).astype(np.int32)], axis=1)
+        out.flags.writeable = False
+        return out
+
+    @property
+    def leaf_index(self) -> np.ndarray:
+        return self.nodes["leaf"]
+
+    @property
+    def approx(self) -> np.ndarray:
+        return _columns(self.leaf_records, "s0", "anchor")
+
+    @property
+    def tangents(self) -> np.ndarray:
+        return _columns(self.leaf_records, "tangent_u", "tangent_v")
+
+    @property
+    def centre(self) -> np.ndarray:
+        return _columns(self.leaf_records, "centre", "centre")
+
+    @property
+    def reach(self) -> np.ndarray:
+        return _columns(self.leaf_records, "reach_u", "reach_v")
 
     @property
     def parts(self) -> int:
@@ -558,7 +657,7 @@ class Tree:
 
     @property
     def leaves(self) -> int:
-        return len(self.approx)
+        return len(self.leaf_records)
 
     @property
     def depth(self) -> int:
@@ -567,9 +666,8 @@ class Tree:
     @property
     def nbytes(self) -> int:
         """Bytes held by the tree's arrays (what traversal needs)."""
-        return sum(a.nbytes for a in (self.domain, self.directions, self.slabs, self.children,
-                                      self.parent, self.level, self.flags, self.leaf_index,
-                                      self.approx, self.tangents, self.centre, self.reach))
+        return sum(a.nbytes for a in (self.domain, self.nodes, self.parent, self.level,
+                                      self.flags, self.leaf_records))
 
     def is_leaf(self) -> np.ndarray:
         return self.children[:, 0] < 0
@@ -686,23 +784,31 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
     else:
         bounds = unreduced
     leaf = children[:, 0] < 0
-    leaf_index = np.full(n, -1, np.int32)
-    leaf_index[leaf] = np.arange(int(leaf.sum()), dtype=np.int32)
+    nodes = np.empty(n, NODE)
+    nodes["directions"] = dirs
+    nodes["slabs"] = bounds
+    nodes["child"] = children[:, 0]
+    nodes["leaf"] = -1
+    nodes["leaf"][leaf] = np.arange(int(leaf.sum()), dtype=np.int32)
+    leaves = np.empty(int(leaf.sum()), LEAF)
     dom = domain[leaf]
-    approx = np.concatenate([recs[leaf, enc.P0:enc.P0 + 3], recs[leaf, enc.TU:enc.TU + 3],
-                             recs[leaf, enc.TV:enc.TV + 3],
-                             0.5 * dom[:, 0:1] + 0.5 * dom[:, 1:2],
-                             0.5 * dom[:, 2:3] + 0.5 * dom[:, 3:4]], axis=1)
+    leaves["s0"] = recs[leaf, enc.P0:enc.P0 + 3]
+    leaves["s_u"] = recs[leaf, enc.TU:enc.TU + 3]
+    leaves["s_v"] = recs[leaf, enc.TV:enc.TV + 3]
+    leaves["anchor"] = np.stack([0.5 * dom[:, 0] + 0.5 * dom[:, 1],
+                                 0.5 * dom[:, 2] + 0.5 * dom[:, 3]], axis=1)
+    approx = _columns(leaves, "s0", "anchor")
     _anchor_where_not_finite(kernels, pk, dom, (flags[leaf] & enc.FLAG_EMPTY) != 0, approx)
-    tangents = np.concatenate([recs[leaf, enc.SU:enc.SU + 6], recs[leaf, enc.SV:enc.SV + 6]],
-                              axis=1)
-    centre = np.ascontiguousarray(recs[leaf, enc.S0:enc.S0 + 6])
+    leaves["tangent_u"] = recs[leaf, enc.SU:enc.SU + 6]
+    leaves["tangent_v"] = recs[leaf, enc.SV:enc.SV + 6]
+    leaves["centre"] = recs[leaf, enc.S0:enc.S0 + 6]
     undefined = (flags[leaf] & enc.FLAG_UNDEFINED) != 0
-    for a in (tangents, centre):
+    for a in (_columns(leaves, "tangent_u", "tangent_v"), _columns(leaves, "centre", "centre")):
         a[undefined, 0::2] = -np.inf
         a[undefined, 1::2] = np.inf
-    reach = np.empty((len(approx), 12))
+    reach = np.empty((len(leaves), 12))
     _newton_tangents(kernels.interval, pk, domain, np.flatnonzero(leaf), NEWTON_MARGIN, reach)
+    _columns(leaves, "reach_u", "reach_v")[:] = reach
     seconds = time.perf_counter() - start
     box = recs[:, enc.BOX:enc.BOX + 6].reshape(n, 3, 2)
     volumes = {"volume_parallelepiped": enc.parallelepiped_volume(dirs, bounds),
@@ -710,8 +816,5 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
                "volume_box": enc.parallelepiped_volume(np.broadcast_to(np.eye(3), (n, 3, 3)),
                                                        box)}
     limits = {name: int(np.count_nonzero(flags & bit)) for name, bit in LIMITS.items()}
-    return Tree(domain, dirs, bounds, children, parent, level, flags, leaf_index,
-                np.ascontiguousarray(approx), np.ascontiguousarray(tangents), centre, reach,
-                options, p,
-                scale,
-                seconds, limits, volumes)
+    return Tree(domain, nodes, parent, level, flags, leaves, options, p, scale, seconds, limits,
+                volumes)

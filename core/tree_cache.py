@@ -12,13 +12,14 @@ An entry is one ``.npz`` file under ``cache_root()/trees`` (the kernels' cache r
 :mod:`core.cache`), written generically from the fields of the Tree dataclass: numpy arrays
 as arrays, everything else (numbers, strings, dicts, the options) as JSON in the ``meta``
 array, no pickle anywhere (``np.load(allow_pickle=False)``). It is never trusted blindly: the
-key, the fingerprint, the field names, every array's dtype, shape and SHA-256 must match what
-the entry's own metadata and the caller expect; an entry that fails any of these, or cannot be
-read at all (truncated, junk), is rebuilt with one warning. Entries are written to a temporary
-name, synced and renamed (``os.replace``), so processes sharing the folder only ever see whole
-entries. The folder is kept below ``$PARATRACE_TREE_CACHE_SIZE`` (default ``1G``; ``0`` turns
-the tree cache off), the least recently used entries (by mtime, touched on each hit) removed
-first.
+key, the fingerprint, the field names, every array's dtype (for the tree's records, their
+fields: :class:`core.tree.Tree` checks them against :data:`core.tree.NODE` and
+:data:`core.tree.LEAF`), shape and SHA-256 must match what the entry's own metadata and the
+caller expect; an entry that fails any of these, or cannot be read at all (truncated, junk),
+is rebuilt with one warning. Entries are written to a temporary name, synced and renamed
+(``os.replace``), so processes sharing the folder only ever see whole entries. The folder is
+kept below ``$PARATRACE_TREE_CACHE_SIZE`` (default ``1G``; ``0`` turns the tree cache off),
+the least recently used entries (by mtime, touched on each hit) removed first.
 
 Build times exclude compile time: numba compiles lazily on first use, so the compile events
 during a build are timed (numba's ``numba:compile`` events) and reported apart
@@ -45,8 +46,8 @@ from .cache import cache_root, log, source_fingerprint
 from .config import TraceOptions, TreeOptions
 from .tree import Tree, build_tree
 
-#: Bump when the layout of an entry changes.
-FORMAT_VERSION = 1
+#: Bump when the layout of an entry changes (2: the tree's nodes and leaves as records).
+FORMAT_VERSION = 2
 #: Default size cap of the tree cache folder, bytes.
 DEFAULT_MAX_BYTES = 1 << 30
 #: Environment variable for the cap: bytes, or a number with K, M, G; 0 turns the cache off.
@@ -257,6 +258,12 @@ def _decode(obj, arrays: list):
     raise ValueError(f"unknown entry kind {kind!r}")
 
 
+def _dtype(a: np.ndarray):
+    """An array's dtype as JSON holds it: its ``str`` (``<f8``), or for records the list of
+    ``[name, type, shape]`` of their fields (``descr``), which ``str`` (``|V128``) omits."""
+    return json.loads(json.dumps(np.lib.format.dtype_to_descr(a.dtype)))
+
+
 def _digest(a: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(a).view(np.uint8).ravel()).hexdigest()
 
@@ -270,7 +277,7 @@ def _store(path: Path, key: str, tree: Tree, cap: int) -> bool:
         return False
     meta = {"format": FORMAT_VERSION, "key": key, "core": source_fingerprint(),
             "fields": fields,
-            "arrays": [[a.dtype.str, list(a.shape), _digest(a)] for a in arrays]}
+            "arrays": [[_dtype(a), list(a.shape), _digest(a)] for a in arrays]}
     blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -305,7 +312,7 @@ def _load(path: Path, key: str, options: TreeOptions) -> Tree | None:
             arrays = []
             for i, (dtype, shape, digest) in enumerate(meta["arrays"]):
                 a = z[f"a{i}"]
-                if a.dtype.str != dtype or list(a.shape) != shape or _digest(a) != digest:
+                if _dtype(a) != dtype or list(a.shape) != shape or _digest(a) != digest:
                     raise ValueError(f"array {i} does not match its dtype, shape or checksum")
                 arrays.append(a)
         names = {f.name for f in dataclasses.fields(Tree) if f.init}

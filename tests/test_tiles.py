@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from paratrace.core.camera import primary_rays
 from paratrace.core.config import TraceOptions
-from paratrace.core.intersect import CHUNK, _enter, _tile, _tile_leaves, tiles_of, trace
+from paratrace.core.intersect import CHUNK, Ray, _enter, _tile, _tile_leaves, tiles_of, trace
 from paratrace.core.render import prepare
 from paratrace.core.scene import load_scene, load_surface
 from paratrace.core.tree import build_tree
@@ -94,12 +94,13 @@ def test_a_tile_lists_every_leaf_its_rays_enter(trees, name, seed, spread, dista
     size = len(tree.children)              # room for every leaf: no overflow here
     leaves, entry = np.empty(size, np.int64), np.empty(size)
     stack = np.empty(128, np.int64)
-    n, _ = _tile_leaves(tree.directions, tree.slabs, tree.children, *o, d_lo, d_hi, lo_t, hi_t,
-                        PAD, size, stack, leaves, entry)
+    n, _ = _tile_leaves(tree.nodes, *o, d_lo, d_hi, lo_t, hi_t, PAD, size, stack, leaves,
+                        entry)
     assert n >= 0
+    ray = Ray(*o, *d[0], 0.0, math.inf)
     assert _entered_leaves(tree, o, d[0]) == {
         i: t for i in _entered_leaves(tree, o, d[0]) for t in
-        [_enter(tree.directions, tree.slabs, i, *o, *d[0], PAD)[0]]}   # numpy = _enter
+        [_enter(tree.nodes, i, ray, PAD)[0]]}                        # numpy = _enter
     listed = dict(zip(leaves[:n].tolist(), entry[:n].tolist(), strict=True))
     assert np.all(np.diff(entry[:n]) >= 0)
     for ray in d:

@@ -144,6 +144,33 @@ def test_bytes_per_part_stay_below_336():
         assert t.nbytes / t.parts <= 336, name
 
 
+def test_the_documented_arrays_are_views_of_the_records(cycloid_tree):
+    """``directions``, ``slabs``, ``leaf_index``, ``approx``, ``tangents``, ``centre`` and
+    ``reach`` read the node and leaf records (:data:`core.tree.NODE`, :data:`core.tree.LEAF`)
+    field by field, in their documented column order; ``children`` follows ``child``."""
+    t = cycloid_tree
+    nodes, leaves = t.nodes, t.leaf_records
+    pairs = [(t.directions, nodes["directions"]), (t.slabs, nodes["slabs"]),
+             (t.leaf_index, nodes["leaf"]),
+             (t.approx[:, 0:3], leaves["s0"]), (t.approx[:, 3:6], leaves["s_u"]),
+             (t.approx[:, 6:9], leaves["s_v"]), (t.approx[:, 9:11], leaves["anchor"]),
+             (t.tangents[:, 0:6], leaves["tangent_u"]), (t.tangents[:, 6:12], leaves["tangent_v"]),
+             (t.centre, leaves["centre"]),
+             (t.reach[:, 0:6], leaves["reach_u"]), (t.reach[:, 6:12], leaves["reach_v"])]
+    for view, field in pairs:
+        assert np.shares_memory(view, field)
+        np.testing.assert_array_equal(view, field)
+    assert t.approx.shape == (t.leaves, 11) and t.tangents.shape == (t.leaves, 12)
+    assert t.centre.shape == (t.leaves, 6) and t.reach.shape == (t.leaves, 12)
+    inner = nodes["child"] >= 0
+    np.testing.assert_array_equal(t.children[:, 0], nodes["child"])
+    np.testing.assert_array_equal(t.children[inner, 1], nodes["child"][inner] + 1)
+    assert np.all(t.children[~inner] == -1)
+    leaf = np.flatnonzero(~inner)
+    np.testing.assert_array_equal(nodes["leaf"][leaf], np.arange(t.leaves))
+    assert np.all(nodes["leaf"][inner] == -1)
+
+
 def test_the_structure_does_not_depend_on_the_enclosure_kind():
     s = load_surface("goblet")
     a = build_tree(s, TreeOptions(enclosure="parallelepiped"))

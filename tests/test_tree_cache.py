@@ -55,9 +55,9 @@ def _warnings(caplog) -> list[str]:
 def _assert_same_tree(a: Tree, b: Tree) -> None:
     for f in dataclasses.fields(Tree):
         x, y = getattr(a, f.name), getattr(b, f.name)
-        if isinstance(x, np.ndarray):
+        if isinstance(x, np.ndarray):        # bit for bit (NaNs too, record arrays too)
             assert x.dtype == y.dtype and x.shape == y.shape, f.name
-            assert np.array_equal(x, y, equal_nan=True), f.name
+            assert x.tobytes() == y.tobytes(), f.name
         elif isinstance(x, dict):
             assert x.keys() == y.keys(), f.name
             for k in x:
@@ -114,8 +114,21 @@ def _drop_a_field(meta, arrays):
     meta["fields"].pop(next(iter(meta["fields"])))
 
 
+def _rename_a_record_field(meta, arrays):
+    """A field of the node records renamed, the metadata made to match: only the Tree's own
+    check of its records' fields is left to catch it."""
+    i = next(i for i, (dtype, _, _) in enumerate(meta["arrays"])
+             if isinstance(dtype, list) and dtype[0][0] == "directions")
+    descr = [tuple(f) if len(f) == 2 else (f[0], f[1], tuple(f[2]))
+             for f in meta["arrays"][i][0]]
+    descr[0] = ("normals",) + descr[0][1:]
+    arrays[f"a{i}"] = arrays[f"a{i}"].view(np.dtype(descr))
+    meta["arrays"][i][0] = json.loads(json.dumps(descr))
+
+
 @pytest.mark.parametrize("damage", ["truncated", "junk", "empty", "value changed",
-                                    "shape changed", "field missing", "another key"])
+                                    "shape changed", "field missing", "record field renamed",
+                                    "another key"])
 def test_damaged_entry_is_rebuilt_with_one_warning(damage, trees, caplog):
     surface = load_surface("sphere")
     built, how = tree_cache.cached_tree(surface, COARSE)
@@ -133,13 +146,16 @@ def test_damaged_entry_is_rebuilt_with_one_warning(damage, trees, caplog):
             f"{tree_cache.tree_key(surface, TreeOptions(tolerance=0.6))}.npz").read_bytes())
     else:
         _rewrite(path, {"value changed": _flip_a_value, "shape changed": _wrong_shape,
-                        "field missing": _drop_a_field}[damage])
+                        "field missing": _drop_a_field,
+                        "record field renamed": _rename_a_record_field}[damage])
     calls = len(trees.calls)
     with caplog.at_level(logging.WARNING, logger="paratrace"):
         again, how = tree_cache.cached_tree(surface, COARSE)
     assert not how.cached and len(trees.calls) == calls + 1       # rebuilt
     lines = _warnings(caplog)
     assert len(lines) == 1 and "damaged" in lines[0] and str(path) in lines[0], lines
+    if damage == "record field renamed":                 # caught by the Tree's own check
+        assert "Tree.nodes" in lines[0], lines
     _assert_same_tree(built, again)
     caplog.clear()
     third, how = tree_cache.cached_tree(surface, COARSE)           # and stored again
