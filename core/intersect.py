@@ -51,7 +51,8 @@ _REF_HEAP = ref._H
 #: Rays per parallel work item (its stacks are allocated once).
 CHUNK = 64
 #: Traversal stack size: a near-first depth-first walk needs at most one entry per level
-#: plus one.
+#: plus one (``TreeOptions.max_depth`` <= 60); a push onto a full stack leaves the node
+#: unsettled (:func:`_push`).
 STACK = 128
 #: Retry stack size (sub-parts waiting), enough for ``retry_depth <= 8`` with 4-way splits.
 RETRY_STACK = 64
@@ -666,14 +667,28 @@ def _leaf(kernels, tree, i, t_in, t_out, ray, best_t, settings, scratch):
                   leaf.tangent_v, m, domain[0], settings, scratch)
 
 
+@numba.njit(inline="always", **_HOT)
+def _push(stack, tstack, room, top, i, t0, t1, domain, best, counts):
+    """Push node i with the ray's range (t0, t1) in it onto the traversal stack, which holds
+    ``room`` entries; returns the new top. On a full stack nothing is written: the node's
+    part is left unsettled (:func:`_unsettle`), to be settled afterwards."""
+    if top >= room:
+        _unsettle(counts, best, domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3])
+        return top
+    stack[top] = i
+    tstack[top, 0], tstack[top, 1] = t0, t1
+    return top + 1
+
+
 @numba.njit(**_HOT)
 def trace_one(kernels, tree, ray, settings, scratch):
     """The nearest hit of one ray (``scratch.best``, t = inf for a miss); counters added to
     ``scratch.counts``. With ``settings.any_hit``, the first hit found in [tmin, tmax)
     (shadow rays). Nearest first (Sect. 4): the nearer child is popped first, and a node
     that begins beyond the best hit so far is skipped."""
-    nodes = tree.nodes
+    nodes, domain = tree.nodes, tree.domain
     stack, tstack, best, counts = scratch.stack, scratch.tstack, scratch.best, scratch.counts
+    room = min(stack.shape[0], tstack.shape[0])
     tmin, pad = ray.tmin, settings.pad
     best[T] = math.inf
     best_t = ray.tmax
@@ -681,9 +696,7 @@ def trace_one(kernels, tree, ray, settings, scratch):
     counts[NODES] += 1
     if t0 > t1 or t1 < tmin or t0 > best_t:
         return False
-    stack[0] = 0
-    tstack[0, 0], tstack[0, 1] = t0, t1
-    top = 1
+    top = _push(stack, tstack, room, 0, 0, t0, t1, domain, best, counts)
     found = False
     while top > 0:
         top -= 1
@@ -700,18 +713,15 @@ def trace_one(kernels, tree, ray, settings, scratch):
             hit_b = b0 <= b1 and b1 >= tmin and b0 <= best_t
             if hit_a and hit_b:
                 if a0 <= b0:
-                    stack[top], tstack[top, 0], tstack[top, 1] = c + 1, b0, b1
-                    stack[top + 1], tstack[top + 1, 0], tstack[top + 1, 1] = c, a0, a1
+                    top = _push(stack, tstack, room, top, c + 1, b0, b1, domain, best, counts)
+                    top = _push(stack, tstack, room, top, c, a0, a1, domain, best, counts)
                 else:
-                    stack[top], tstack[top, 0], tstack[top, 1] = c, a0, a1
-                    stack[top + 1], tstack[top + 1, 0], tstack[top + 1, 1] = c + 1, b0, b1
-                top += 2
+                    top = _push(stack, tstack, room, top, c, a0, a1, domain, best, counts)
+                    top = _push(stack, tstack, room, top, c + 1, b0, b1, domain, best, counts)
             elif hit_a:
-                stack[top], tstack[top, 0], tstack[top, 1] = c, a0, a1
-                top += 1
+                top = _push(stack, tstack, room, top, c, a0, a1, domain, best, counts)
             elif hit_b:
-                stack[top], tstack[top, 0], tstack[top, 1] = c + 1, b0, b1
-                top += 1
+                top = _push(stack, tstack, room, top, c + 1, b0, b1, domain, best, counts)
             continue
         new_t = _leaf(kernels, tree, i, tstack[top, 0], tstack[top, 1], ray, best_t, settings,
                       scratch)
