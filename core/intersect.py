@@ -1315,7 +1315,8 @@ def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, option
         if entry > best_t:
             continue
         out["entered"].append(i)
-        c = int(tree.children[i, 0])
+        node = tree.nodes[i]
+        c = int(node["child"])
         if c >= 0:
             ranges = []
             for k in (c, c + 1):
@@ -1326,10 +1327,10 @@ def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, option
             for a, k in sorted(ranges, reverse=True):
                 stack.append((k, a))
             continue
-        k = int(tree.leaf_index[i])
+        k = int(node["leaf"])
         u_lo, u_hi, v_lo, v_hi = tree.domain[i]
-        leaf = tree.leaf_records[k]
-        u, v, t = _start(leaf["s0"], leaf["s_u"], leaf["s_v"], *leaf["anchor"], ray)
+        lf = tree.leaf_records[k]
+        u, v, t = _start(lf["s0"], lf["s_u"], lf["s_v"], *lf["anchor"], ray)
         box = newton_region(tree.domain, i, MARGIN)
         path = [(float(u), float(v), float(t))]
         converged = False

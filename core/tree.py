@@ -500,19 +500,20 @@ def _canonical(a: np.ndarray, dtype: np.dtype, name: str) -> np.ndarray:
 ANCHOR_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 
 
-def _anchor_where_not_finite(kernels, params, domain, empty, approx) -> int:
+def _anchor_where_not_finite(kernels, params, domain, empty, leaves) -> int:
     """Move the parallelogram of every leaf whose centre is not finite to a point where it is.
 
-    ``approx`` (L, 11) holds each leaf's s0, s_u, s_v and the point (u_a, v_a) where they
-    were taken, first its centre. Where s or a tangent is not finite there (``sqrt(u)`` at
-    u < 0 in a leaf across the edge, ``u*v`` beyond 1.8e308 in a leaf 1e297 wide of a domain
-    of ±1e300) the leaf's parallelogram, the tracer's Newton start (Sect. 4), has no finite
-    point: it is taken instead at the point of a grid of :data:`ANCHOR_FRACTIONS` over the
-    leaf nearest to its centre where s and both tangents are finite. ``empty`` leaves
-    (:data:`core.enclosure.FLAG_EMPTY`: undefined, or beyond the doubles) have no such point
-    and are left as they are. Returns the number of leaves moved.
+    ``leaves`` (:data:`LEAF` records) hold each leaf's s0, s_u, s_v and the point ``anchor``
+    = (u_a, v_a) where they were taken, first its centre. Where s or a tangent is not finite
+    there (``sqrt(u)`` at u < 0 in a leaf across the edge, ``u*v`` beyond 1.8e308 in a leaf
+    1e297 wide of a domain of ±1e300) the leaf's parallelogram, the tracer's Newton start
+    (Sect. 4), has no finite point: it is taken instead at the point of a grid of
+    :data:`ANCHOR_FRACTIONS` over the leaf nearest to its centre where s and both tangents
+    are finite. ``empty`` leaves (:data:`core.enclosure.FLAG_EMPTY`: undefined, or beyond the
+    doubles) have no such point and are left as they are. Returns the number of leaves moved.
     """
-    bad = ~np.all(np.isfinite(approx[:, :9]), axis=1)
+    bad = ~(np.all(np.isfinite(leaves["s0"]), axis=1) & np.all(np.isfinite(leaves["s_u"]), axis=1)
+            & np.all(np.isfinite(leaves["s_v"]), axis=1))
     idx = np.flatnonzero(bad & ~empty)
     if not idx.size:
         return 0
@@ -531,9 +532,10 @@ def _anchor_where_not_finite(kernels, params, domain, empty, approx) -> int:
     j = np.argmax(ok, axis=1)[has]
     rows = np.flatnonzero(has)
     k = idx[has]
-    approx[k, 0:9] = np.concatenate([s[rows, j], su[rows, j], sv[rows, j]], axis=1)
-    approx[k, 9] = u[rows, j]
-    approx[k, 10] = v[rows, j]
+    leaves["s0"][k] = s[rows, j]
+    leaves["s_u"][k] = su[rows, j]
+    leaves["s_v"][k] = sv[rows, j]
+    leaves["anchor"][k] = np.stack([u[rows, j], v[rows, j]], axis=1)
     return int(has.sum())
 
 
@@ -695,18 +697,17 @@ class Tree:
         centre, or the corners' offsets from the point where the parallelogram was taken.
         inf or NaN where it is not finite."""
         dom = self.domain[self.leaf_index >= 0]
-        ap = self.approx
+        lf = self.leaf_records
+        s0, s_u, s_v, at = lf["s0"], lf["s_u"], lf["s_v"], lf["anchor"]
         hu = 0.5 * (dom[:, 1] - dom[:, 0])
         hv = 0.5 * (dom[:, 3] - dom[:, 2])
-        centred = (ap[:, 9] == 0.5 * dom[:, 0] + 0.5 * dom[:, 1]) & \
-            (ap[:, 10] == 0.5 * dom[:, 2] + 0.5 * dom[:, 3])
+        centred = (at[:, 0] == 0.5 * dom[:, 0] + 0.5 * dom[:, 1]) & \
+            (at[:, 1] == 0.5 * dom[:, 2] + 0.5 * dom[:, 3])
         with np.errstate(all="ignore"):
-            a = np.where(centred[:, None], np.stack([-hu, hu], axis=1),
-                         dom[:, 0:2] - ap[:, 9:10])
-            b = np.where(centred[:, None], np.stack([-hv, hv], axis=1),
-                         dom[:, 2:4] - ap[:, 10:11])
+            a = np.where(centred[:, None], np.stack([-hu, hu], axis=1), dom[:, 0:2] - at[:, 0:1])
+            b = np.where(centred[:, None], np.stack([-hv, hv], axis=1), dom[:, 2:4] - at[:, 1:2])
             ia, ib = (0, 1, 1, 0), (0, 0, 1, 1)
-            return np.stack([ap[:, 0:3] + a[:, i, None] * ap[:, 3:6] + b[:, j, None] * ap[:, 6:9]
+            return np.stack([s0 + a[:, i, None] * s_u + b[:, j, None] * s_v
                              for i, j in zip(ia, ib, strict=True)], axis=1)
 
     def frames(self):
@@ -797,8 +798,7 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
     leaves["s_v"] = recs[leaf, enc.TV:enc.TV + 3]
     leaves["anchor"] = np.stack([0.5 * dom[:, 0] + 0.5 * dom[:, 1],
                                  0.5 * dom[:, 2] + 0.5 * dom[:, 3]], axis=1)
-    approx = _columns(leaves, "s0", "anchor")
-    _anchor_where_not_finite(kernels, pk, dom, (flags[leaf] & enc.FLAG_EMPTY) != 0, approx)
+    _anchor_where_not_finite(kernels, pk, dom, (flags[leaf] & enc.FLAG_EMPTY) != 0, leaves)
     leaves["tangent_u"] = recs[leaf, enc.SU:enc.SU + 6]
     leaves["tangent_v"] = recs[leaf, enc.SV:enc.SV + 6]
     leaves["centre"] = recs[leaf, enc.S0:enc.S0 + 6]
