@@ -444,6 +444,8 @@ EXAMPLES = int(os.environ.get("PARATRACE_ENCLOSURE_EXAMPLES", "20"))
        boxes=st.lists(_sub_box(), min_size=3, max_size=3))
 @example(x="u", y="u", z="exp((1 / u))", u=(0.0, 1e-12), v=(0.0, 1e-12),
          boxes=[(0.0, 0.0, 0.0, 0.0)] * 3)        # every value beyond the doubles: empty
+@example(x="u", y="u", z="exp(u)", u=(-1e6, 1e6), v=(0.0, 1e-12),
+         boxes=[(0.0, 0.0, 0.0, 0.0)] * 3)        # beyond the doubles for u > 709.8
 def test_random_formulas_enclosures_contain_every_sampled_point(x, y, z, u, v, boxes):
     try:
         surface = Surface.from_formulas(x, y, z, u=u, v=v)
