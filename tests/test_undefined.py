@@ -41,12 +41,10 @@ from .test_hard_cases import (
     verified,
 )
 
-#: The surfaces the whole pipeline (tree, tracer, verify) is held to here. The overflowing
-#: double exponentials are not among them yet: their trees multiply where the value is inf
-#: (exp(exp(u)) on [0, 10]: 867 537 parts, minutes per thumbnail; issue 10's "hard surfaces
-#: stay fast"); their reference answers are pinned in test_hard_cases.py and their size in
-#: test_the_size_of_an_overflowing_surface_is_finite below.
-PIPELINE = [c for c in ISSUE_SURFACES + FAMILY if "exp(exp(" not in c[2]]
+#: The surfaces the whole pipeline (tree, tracer, verify) is held to here: every hostile
+#: surface of test_hard_cases.py, the overflowing double exponentials included (their parts
+#: beyond the doubles are empty, core.enclosure.FLAG_EMPTY, so their trees stay small).
+PIPELINE = ISSUE_SURFACES + FAMILY
 
 SIZE = (32, 24)
 #: The view from above (the reference's work per ray is largest near the poles).
