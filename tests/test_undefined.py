@@ -15,9 +15,15 @@ import math
 import warnings
 
 import numpy as np
+import OpenImageIO as oiio
 import pytest
 from paratrace.app.cli import main
-from paratrace.app.images import FLOAT32_MAX, Float32RangeWarning, read_exr
+from paratrace.app.images import (
+    FLOAT32_CLIPPED_ATTRIBUTE,
+    FLOAT32_MAX,
+    Float32RangeWarning,
+    read_exr,
+)
 from paratrace.core.camera import (
     diagonal,
     framing_box,
@@ -260,6 +266,15 @@ def test_values_beyond_float32_are_stored_as_the_largest_float32_with_a_warning(
     assert np.all(np.isfinite(ch["Z"][hit])) and np.all(np.isinf(ch["Z"][~hit]))
     big = np.abs(ch["uv.u"][hit]) == FLOAT32_MAX
     assert big.any() and np.all(np.isfinite(ch["uv.u"][hit]))
+    # the counts in the header: per channel, the values stored as +-FLOAT32_MAX
+    inp = oiio.ImageInput.open(str(out))
+    try:
+        clipped = json.loads(inp.spec().getattribute(FLOAT32_CLIPPED_ATTRIBUTE))
+    finally:
+        inp.close()
+    assert set(clipped) <= set(ch) and clipped["uv.u"] > 0
+    for name, count in clipped.items():
+        assert count == int(np.sum(np.abs(ch[name]) == FLOAT32_MAX)), (name, count)
 
 
 # -- verify's verdict ---------------------------------------------------------------------
