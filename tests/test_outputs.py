@@ -406,6 +406,34 @@ def test_ctrl_c_during_a_tree_build_is_one_line_and_status_130(tmp_path):
     assert_untouched(d, content)
 
 
+def test_ctrl_c_stops_a_tree_build_soon_not_when_it_ends(tmp_path):
+    """Ctrl-C 10 % into a tree build stops the run within a small share of the build's own
+    time (the build checks for it between levels), not when the build ends (13.7 s once).
+    The bound is a share of the same build run uninterrupted in this test, never a
+    wall-clock threshold."""
+    argv = ["inspect", "cycloid", "--tolerance", "0.02", "--no-tree-cache"]
+    marker = tmp_path / "whole"
+    p = child({"mark": "tree", "marker": str(marker), "argv": argv})
+    _wait_for(marker, p)
+    t0 = time.monotonic()
+    rc, out, err = finish(p)
+    whole = time.monotonic() - t0
+    assert rc == 0, err
+    marker = tmp_path / "stopped"
+    p = child({"mark": "tree", "marker": str(marker), "argv": argv})
+    try:
+        _wait_for(marker, p)
+        time.sleep(0.1 * whole)
+        t1 = time.monotonic()
+        p.send_signal(signal.SIGINT)
+    finally:
+        rc, out, err = finish(p)
+    stopped = time.monotonic() - t1
+    assert rc == 130, (rc, err)
+    assert "interrupted by SIGINT" in only_line(err)
+    assert stopped < 0.25 * whole, (stopped, whole)
+
+
 def test_ctrl_c_inside_a_compile_callback_is_one_line_and_writes_nothing(tmp_path):
     """A signal that comes while numba's compiler has called back into Python (a cold
     cache) cannot be raised there: it is kept quiet and raised at the next level of the
