@@ -195,10 +195,10 @@ def two_prod(a, b):
     return p, fma(a, b, -p)
 
 
-@numba.njit(types.boolean(F8, F8, F8), cache=True, error_model="numpy")
-def _eft_ok(a, b, p):
-    """Whether :func:`two_prod` of ``a``, ``b`` (``p = fl(a b)``) is exact: ``p`` finite and
-    not within 2**62 of the underflow (``a``, ``b`` are kept for the callers' symmetry)."""
+@numba.njit(types.boolean(F8), cache=True, error_model="numpy")
+def _eft_ok(p):
+    """Whether :func:`two_prod` giving ``p = fl(a b)`` is exact: ``p`` finite and not within
+    2**62 of the underflow."""
     return _EFT_PROD <= abs(p) <= MAX
 
 
@@ -246,7 +246,7 @@ def sub_up(a, b):
 def _mul_side(a, b):
     """Where the exact ``a b`` lies against ``fl(a b)``: 0 exact, 1 above, -1 below, 2 unknown."""
     p, e = two_prod(a, b)
-    if not _eft_ok(a, b, p):
+    if not _eft_ok(p):
         return 2
     if e > 0.0:
         return 1
@@ -296,7 +296,7 @@ def mul_up(a, b):
 def _div_side(a, b, q):
     """Where the exact ``a / b`` lies against ``q = fl(a / b)``: 0, 1, -1, or 2 (unknown)."""
     p, e = two_prod(q, b)
-    if not _eft_ok(q, b, p):
+    if not _eft_ok(p):
         return 2
     r = (a - p) - e                      # sign of the exact remainder a - q b
     if r == 0.0:
@@ -340,7 +340,7 @@ def div_up(a, b):
 @numba.njit(types.int64(F8, F8), cache=True, error_model="numpy")
 def _sqrt_side(x, s):
     p, e = two_prod(s, s)
-    if not _eft_ok(s, s, p):
+    if not _eft_ok(p):
         return 2
     r = (x - p) - e
     if r == 0.0:
