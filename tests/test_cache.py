@@ -17,7 +17,6 @@ from __future__ import annotations
 import json
 import logging
 import os
-import shutil
 import subprocess
 import sys
 import textwrap
@@ -33,6 +32,8 @@ from paratrace.core.expr import COMPILE_LIMIT_ENV, FormulaError, check_compile_s
 from paratrace.core.scene import Surface, load_surface, sample_names
 
 import paratrace
+
+from .folders import read_only, writable_again
 
 CORE = Path(paratrace.__file__).resolve().parent / "core"
 
@@ -91,22 +92,6 @@ def test_damaged_cache_file_is_discarded_and_recompiled(suffix, damage, caplog, 
 
 # -- point 8: unusable cache folders ----------------------------------------------------
 
-def _read_only(folder: Path) -> None:
-    """Make ``folder`` unwritable even for root (``chattr +i``), else by mode bits."""
-    folder.mkdir()
-    if os.geteuid() == 0 and shutil.which("chattr"):
-        subprocess.run(["chattr", "+i", str(folder)], check=True, capture_output=True)
-    else:
-        folder.chmod(0o555)
-
-
-def _writable_again(folder: Path) -> None:
-    if folder.is_dir():
-        if shutil.which("chattr"):
-            subprocess.run(["chattr", "-i", str(folder)], capture_output=True)
-        folder.chmod(0o755)
-
-
 def _unusable(kind: str, tmp_path: Path) -> Path:
     if kind == "regular file":
         bad = tmp_path / "cache"
@@ -116,7 +101,7 @@ def _unusable(kind: str, tmp_path: Path) -> Path:
         bad = tmp_path / "file" / "cache"
     else:
         bad = tmp_path / "cache"
-        _read_only(bad)
+        read_only(bad)
     return bad
 
 
@@ -148,7 +133,7 @@ def test_unusable_cache_folder_falls_back_to_a_private_one(kind, tmp_path, monke
         assert Path(locator.get_cache_path()).is_relative_to(root)
         assert _pycache_entries() == before
     finally:
-        _writable_again(bad)
+        writable_again(bad)
 
 
 def test_unusable_numba_cache_dir_falls_back_too(tmp_path, monkeypatch, caplog):

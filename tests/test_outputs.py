@@ -27,6 +27,8 @@ import pytest
 from paratrace.app.cli import main
 from paratrace.core.scene import load_scene
 
+from .folders import read_only, writable_again
+
 APP = Path(__file__).resolve().parent.parent / "app"
 #: Bytes a file may have on the small disk.
 SMALL = 4096
@@ -240,6 +242,27 @@ def test_outputs_are_renamed_only_when_all_are_written(tmp_path):
         assert_untouched(tmp_path, content, extra=[p.name for p in tmp_path.glob(".*")])
     assert names(tmp_path) == ["a.json", "b.json"]
     assert (tmp_path / "a.json").read_text() == "new a.json"
+
+
+def test_stats_into_a_read_only_folder_leaves_the_picture_as_it_was(tmp_path, capsys):
+    """``--stats`` into a folder that refuses writes (even root's: ``chattr +i``): one line
+    naming the stats file, exit 2, the picture's previous content kept and no temporary left
+    beside it (every output's temporary is created before the work starts: the picture's,
+    made first, is removed again)."""
+    d, locked = tmp_path / "out", tmp_path / "locked"
+    d.mkdir()
+    content = old_files(d, "pic.png")
+    read_only(locked)
+    try:
+        rc = main(["render", "sphere", "--size", "16x12", "--quiet", "-o", str(d / "pic.png"),
+                   "--stats", str(locked / "stats.json")])
+        out, err = capsys.readouterr()
+        assert rc == 2, (out, err)
+        assert str(locked / "stats.json") in only_line(err)
+        assert_untouched(d, content)
+        assert names(locked) == []
+    finally:
+        writable_again(locked)
 
 
 # 3. Outputs that are not regular files are written through, never renamed over
