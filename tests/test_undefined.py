@@ -97,6 +97,32 @@ def test_hostile_surfaces_agree_with_the_reference(case):
     assert (r["missed"], r["false_hits"], r["wrong_depth"]) == (0, 0, 0), r["pixels"]
 
 
+#: The size at which issue 11 found missed hits and wrong depths on these surfaces.
+ISSUE_SIZE = (64, 48)
+#: The surfaces undefined over part of their domain, or overflowing: seen by the automatic
+#: camera, their undecided rays are those within rounding of an edge, few enough for a
+#: verdict. (The line and tan poles leave 15-38 % of the rays undecided there: a ray that
+#: crosses a pole meets the surface beside it, where the reference's enclosures stay
+#: unbounded. u**v's pole at u = 0, v < 0 does the same to 87 % of the rays seen from above
+#: at this size. Their verify is "inconclusive", never "passed".)
+UNDEFINED_REGIONS = [c for c in PIPELINE if "/(u" not in c[2] and "tan(" not in c[2]]
+
+
+@pytest.mark.parametrize("case", UNDEFINED_REGIONS, ids=lambda c: c[2])
+def test_undefined_regions_pass_verify_at_the_issues_size(case):
+    """At the issue's 64x48 with the automatic camera: 0 missed, 0 false hits, 0 wrong
+    depths, and the verdict "passed": at most UNDECIDED_SHARE of the rays undecided (the
+    issue's run of u**v had 19 undecided beside 10 missed and 2 wrong)."""
+    prep = auto(graph(*case))
+    r = verify(prep, *ISSUE_SIZE)
+    print(case[2], {k: r[k] for k in ("hits", "missed", "false_hits", "wrong_depth",
+                                      "undecided")})
+    assert (r["missed"], r["false_hits"], r["wrong_depth"]) == (0, 0, 0), r["pixels"]
+    assert r["hits"] >= 0.01 * r["rays"], "the automatic camera frames nothing"
+    assert r["undecided"] <= UNDECIDED_SHARE * r["rays"], r["undecided"]
+    assert r["verdict"] == "passed"
+
+
 def test_pow_of_a_negative_base_is_undefined_even_at_an_integer_exponent():
     """u**v is IEEE 1788 pow: no point at u < 0, also where v is an integer (C's pow(-0.5,
     1) = -0.5). Rays in the plane v = 1 straight down onto u < 0: the reference proves a
