@@ -25,6 +25,7 @@ import math
 import time
 from dataclasses import dataclass, field, replace
 
+import numba
 import numpy as np
 
 from . import coloring as colouring
@@ -210,11 +211,28 @@ def _nearest(prep: Prepared, o, d, tmin, tmax, pixel, per_pixel, counter, kind):
     counter.kinds[kind] += len(d)
     start = time.perf_counter()
     t, uv, nrm, idx, counts = nearest(prep, o, d, tmin, tmax)
-    np.add.at(per_pixel, pixel, counts)
+    add_per_pixel(per_pixel, pixel, counts)
     counter.totals += counts.sum(axis=0)
     counter.unsettled_rays += int(np.count_nonzero(counts[:, UNSETTLED]))
     counter.trace_seconds += time.perf_counter() - start
     return t, uv, nrm, idx, counts[:, ITERATIONS]
+
+
+@numba.njit(cache=True)
+def add_per_pixel(per_pixel, pixel, counts):
+    """``per_pixel[pixel[r]] += counts[r]`` for every ray r: ``np.add.at``, which costs
+    5 ms per band of 32 000 rays, in a loop (0.1 ms).
+
+    Examples
+    --------
+    >>> per = np.zeros((2, 1), np.int64)
+    >>> add_per_pixel(per, np.array([1, 0, 1]), np.array([[3], [4], [5]], np.int64))
+    >>> per.ravel().tolist()
+    [4, 8]
+    """
+    for r in range(pixel.shape[0]):
+        for f in range(counts.shape[1]):
+            per_pixel[pixel[r], f] += counts[r, f]
 
 
 def _occluded(prep: Prepared, o, d, tmax, pixel, per_pixel, counter):
@@ -232,7 +250,7 @@ def _occluded(prep: Prepared, o, d, tmax, pixel, per_pixel, counter):
         hits, counts = trace(tree, kern, so, sd, tmin, tmax[todo], prep.trace_options,
                              any_hit=True)
         blocked[np.flatnonzero(todo)[hits[:, 0] < np.inf]] = True
-        np.add.at(per_pixel, pixel[todo], counts)
+        add_per_pixel(per_pixel, pixel[todo], counts)
         counter.totals += counts.sum(axis=0)
     counter.trace_seconds += time.perf_counter() - start
     return blocked
@@ -259,14 +277,16 @@ def _shade(prep: Prepared, o, d, t, uv, nrm, idx, pixel, per_pixel, counter, dep
     if not hit.any():
         return color
     h = np.flatnonzero(hit)
-    p = o[h] + t[h, None] * d[h]
+    dh = d[h]                                    # gathered once
+    p = o[h] + t[h, None] * dh
     nn = nrm[h]
     length = row_norms(nn)
     good = length > 0
     nn[good] /= length[good, None]
-    nn[~good] = -d[h][~good]                     # a degenerate normal: face the ray
-    back = np.einsum("ij,ij->i", nn, d[h]) > 0
+    nn[~good] = -dh[~good]                     # a degenerate normal: face the ray
+    back = np.einsum("ij,ij->i", nn, dh) > 0
     nn[back] *= -1.0
+    ph = pixel[h]
     base = _base(prep, uv[h], idx[h], back)
     specular = np.array([s.specular for s in scene.surfaces])[idx[h]]
     shininess = np.array([s.shininess for s in scene.surfaces])[idx[h]]
@@ -279,10 +299,10 @@ def _shade(prep: Prepared, o, d, t, uv, nrm, idx, pixel, per_pixel, counter, dep
         lit = lam > 0
         if light.shadows and lit.any():
             sel = np.flatnonzero(lit)
-            blocked = _occluded(prep, p[sel], ldir[sel], dist[sel] * (1 - 1e-9), pixel[h][sel],
+            blocked = _occluded(prep, p[sel], ldir[sel], dist[sel] * (1 - 1e-9), ph[sel],
                                 per_pixel, counter)
             lit[sel[blocked]] = False
-        half = ldir - d[h]
+        half = ldir - dh
         half /= np.maximum(row_norms(half), 1e-300)[:, None]
         spec = specular * np.maximum(np.einsum("ij,ij->i", nn, half), 0.0) ** shininess
         contrib = light.intensity * np.asarray(light.color) * (
@@ -293,9 +313,9 @@ def _shade(prep: Prepared, o, d, t, uv, nrm, idx, pixel, per_pixel, counter, dep
     bounce = (mirror > 0) & (depth < scene.render.max_bounces)
     if bounce.any():
         sel = np.flatnonzero(bounce)
-        rd = d[h][sel] - 2.0 * np.einsum("ij,ij->i", d[h][sel], nn[sel])[:, None] * nn[sel]
+        rd = dh[sel] - 2.0 * np.einsum("ij,ij->i", dh[sel], nn[sel])[:, None] * nn[sel]
         ro = p[sel]
-        rpix = pixel[h][sel]
+        rpix = ph[sel]
         tmin = SECONDARY_TMIN * prep.size
         rt, ruv, rn, ri, _ = _nearest(prep, ro, rd, tmin, np.inf, rpix, per_pixel, counter,
                                       "reflection")
@@ -340,6 +360,21 @@ def bands(height: int, rows: int = BAND_ROWS) -> list[tuple[int, int]]:
     return [(r, min(height, r + rows)) for r in range(0, height, rows)]
 
 
+def as_run(pixels):
+    """``pixels`` as a slice where they are one run of consecutive indices (a band of
+    rows), else themselves: a slice indexes without gathering or scattering a copy.
+
+    Examples
+    --------
+    >>> as_run(np.arange(3, 7)), as_run(np.array([3, 5]))
+    (slice(3, 7, None), array([3, 5]))
+    """
+    n = len(pixels)
+    if n and pixels[-1] - pixels[0] == n - 1 and np.all(np.diff(pixels) == 1):
+        return slice(int(pixels[0]), int(pixels[-1]) + 1)
+    return pixels
+
+
 def render_rows(prep: Prepared, start: int, stop: int, width: int, height: int,
                 samples: int, rays=None) -> Band:
     """Render rows ``start`` to ``stop`` (exclusive) of a ``width`` × ``height`` image;
@@ -358,7 +393,7 @@ def render_pixels(prep: Prepared, pixels, width: int, height: int, samples: int,
     pixels = np.asarray(pixels, dtype=np.int64)
     n = len(pixels)
     s = samples
-    d = dirs.reshape(-1, s, 3)[pixels].reshape(-1, 3)
+    d = dirs.reshape(-1, s, 3)[as_run(pixels)].reshape(-1, 3)
     o = np.broadcast_to(origin, d.shape).copy()
     pixel = np.repeat(np.arange(n), s)
     per_pixel = np.zeros((n, COUNT_FIELDS), np.int64)
@@ -372,15 +407,16 @@ def render_pixels(prep: Prepared, pixels, width: int, height: int, samples: int,
     rgb = color.reshape(n, s, 3).mean(axis=1)
     alpha = hit.reshape(n, s).mean(axis=1)
     # the first sample's hit gives the pixel's data
-    first = np.arange(0, len(d), s)
+    first = slice(None, None, s)                 # a view, not a gather
     nn = pn[first]
     length = row_norms(nn)[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
         nn = nn / length
     flat = (length[:, 0] == 0) | ~np.isfinite(length[:, 0])
     flat &= np.isfinite(t[first])
-    nn[flat] = -d[first][flat]                   # no normal at the hit (a pinch point)
-    flip = np.einsum("ij,ij->i", nn, d[first]) > 0
+    d1 = d[first]
+    nn[flat] = -d1[flat]                         # no normal at the hit (a pinch point)
+    flip = np.einsum("ij,ij->i", nn, d1) > 0
     nn[flip] *= -1.0
     return Band(pixels, rgb, alpha, t[first], nn, puv[first], pi[first].astype(np.int32),
                 per_pixel, tally)
@@ -410,7 +446,7 @@ class Canvas:
 
     def add(self, band: Band) -> None:
         """Put a band's pixels in place and add its counters."""
-        p = band.pixels
+        p = as_run(band.pixels)
         self.rgb[p] = band.rgb
         self.alpha[p] = band.alpha
         self.depth[p] = band.depth
