@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -62,19 +63,44 @@ def sample_offsets(samples: int) -> np.ndarray:
 
 
 def primary_rays(camera, width: int, height: int, samples: int = 1):
-    """Origin ``(3,)`` and unit directions ``(height, width, samples, 3)`` of every pixel."""
+    """Origin ``(3,)`` and unit directions ``(height, width, samples, 3)`` of every pixel:
+    sample (i, j) of the image plane, with offsets :func:`sample_offsets` in its pixel, looks
+    along ``f + x r + y w``, normalised, where ``x = a (2 i / width - 1) tan(fov/2)`` and
+    ``y = (1 - 2 j / height) tan(fov/2)`` (a the aspect ratio; f, r, w the camera's
+    :func:`frame`).
+
+    Examples
+    --------
+    >>> from paratrace.core.scene import Camera
+    >>> o, d = primary_rays(Camera((0, -5, 0), (0, 0, 0), (0, 0, 1), 90.0), 2, 2)
+    >>> d.shape, d[0, 0, 0].round(6).tolist()
+    ((2, 2, 1, 3), [-0.57735, 0.57735, 0.57735])
+    """
     f, r, w = frame(camera)
     t = math.tan(math.radians(camera.fov) / 2.0)
-    a = width / height
-    off = sample_offsets(samples)
-    i = np.arange(width, dtype=np.float64)[None, :, None] + off[None, None, :, 0]
-    j = np.arange(height, dtype=np.float64)[:, None, None] + off[None, None, :, 1]
-    x = a * (2.0 * i / width - 1.0) * t
-    y = (1.0 - 2.0 * j / height) * t
-    x, y = np.broadcast_arrays(x, y)
-    d = f + x[..., None] * r + y[..., None] * w
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    d = np.empty((height, width, samples, 3))
+    _directions(f, r, w, width / height, t, width, height,
+                np.ascontiguousarray(sample_offsets(samples)), d)
     return np.asarray(camera.position, dtype=np.float64), d
+
+
+@numba.njit(cache=True)
+def _directions(f, r, w, a, t, width, height, off, d):
+    """:func:`primary_rays`' directions into ``d``, each in the order of operations that
+    numpy's broadcasting of the same formula takes (so that the rays, and the pictures, are
+    bit for bit those of ``f + x[..., None] r + y[..., None] w`` divided by its norm)."""
+    for j in range(height):
+        for i in range(width):
+            for k in range(off.shape[0]):
+                x = a * (2.0 * (i + off[k, 0]) / width - 1.0) * t
+                y = (1.0 - 2.0 * (j + off[k, 1]) / height) * t
+                d0 = f[0] + x * r[0] + y * w[0]
+                d1 = f[1] + x * r[1] + y * w[1]
+                d2 = f[2] + x * r[2] + y * w[2]
+                n = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+                d[j, i, k, 0] = d0 / n
+                d[j, i, k, 1] = d1 / n
+                d[j, i, k, 2] = d2 / n
 
 
 def world_to_camera(camera) -> np.ndarray:

@@ -180,3 +180,30 @@ def test_bad_scene_file_gives_one_line_and_status_2(tmp_path, capsys):
     bad.write_text('[[light]]\nposition = [0, 0, 1]\n')
     assert main(["render", str(bad), "--quiet"]) == 2
     assert "at least one [[surface]]" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("samples", [1, 4])
+@pytest.mark.parametrize("size", [(7, 5), (64, 48), (3, 40)])
+def test_primary_rays_are_the_documented_formula_bit_for_bit(size, samples):
+    """The compiled ray generator gives exactly the directions of its docstring's formula
+    written with numpy (pictures do not move by an ulp when it changed), for cameras of any
+    orientation and field of view."""
+    rng = np.random.default_rng(7)
+    width, height = size
+    for _ in range(5):
+        position = rng.normal(size=3) * 5
+        camera = Camera(tuple(position), tuple(rng.normal(size=3)), (0.0, 0.0, 1.0),
+                        float(rng.uniform(10, 120)))
+        f, r, w = frame(camera)
+        t = math.tan(math.radians(camera.fov) / 2.0)
+        off = sample_offsets(samples)
+        i = np.arange(width, dtype=np.float64)[None, :, None] + off[None, None, :, 0]
+        j = np.arange(height, dtype=np.float64)[:, None, None] + off[None, None, :, 1]
+        x, y = np.broadcast_arrays(width / height * (2.0 * i / width - 1.0) * t,
+                                   (1.0 - 2.0 * j / height) * t)
+        d = f + x[..., None] * r + y[..., None] * w
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        o, got = primary_rays(camera, width, height, samples)
+        assert np.array_equal(o, position)
+        assert got.shape == (height, width, samples, 3)
+        assert np.array_equal(got, d)
