@@ -57,10 +57,12 @@ MAX_DEPTH = 200
 MAX_NODES = 50_000
 #: Most operations one surface's kernels may hold (the formulas and their u- and
 #: v-derivatives, after common subexpressions are merged). LLVM's compile time grows faster
-#: than the size of a function: balanced sums of ``sin(k*u+v)`` took 20 s at 539
-#: operations, 51 s at 1079 and 128 s at 2159 on a busy machine (about a third of that on an
-#: idle one); 1000 terms (9000 operations) took more than nine minutes. The samples need at
-#: most 165. ``$PARATRACE_MAX_OPERATIONS`` raises it.
+#: than the size of a function: ``python benchmarks/compile.py`` (balanced sums of
+#: ``sin(k*u+v)``, a fresh process and an empty kernel cache each, on a busy 2-core machine)
+#: measured 4.7 s at 132 operations, 20 s at 537, 50 s at 1077, 56 s at 1194 (133 terms, the
+#: most the limit accepts) and 195 s at 2157 (36-47 ms per operation up to the limit, 90
+#: beyond it); 1000 terms (9000 operations) took more than nine minutes. The samples need
+#: at most 165. ``$PARATRACE_MAX_OPERATIONS`` raises it.
 MAX_COMPILE_OPERATIONS = 1200
 COMPILE_LIMIT_ENV = "PARATRACE_MAX_OPERATIONS"
 
