@@ -72,9 +72,13 @@ def primary_rays(camera, width: int, height: int, samples: int = 1):
     Examples
     --------
     >>> from paratrace.core.scene import Camera
+
+    The upper left pixel of a 2 × 2 image with a 90° field of view looks along
+    f - r/2 + w/2 (its centre is half-way to the image's corner):
+
     >>> o, d = primary_rays(Camera((0, -5, 0), (0, 0, 0), (0, 0, 1), 90.0), 2, 2)
-    >>> d.shape, d[0, 0, 0].round(6).tolist()
-    ((2, 2, 1, 3), [-0.57735, 0.57735, 0.57735])
+    >>> d.shape, (d[0, 0, 0] * 6 ** 0.5).round(12).tolist()
+    ((2, 2, 1, 3), [-1.0, 2.0, 1.0])
     """
     f, r, w = frame(camera)
     t = math.tan(math.radians(camera.fov) / 2.0)
