@@ -65,10 +65,35 @@ def njit_first_class(sig, **options):
     return decorate
 
 
+# -- the kernels' outputs ------------------------------------------------------------------
+# Module constants, so that numba folds every offset below into the code it compiles (a
+# global int is a compile-time constant there): named, they cost nothing.
+
+#: The point kernel's outputs ``(x, x_u, x_v, y, y_u, y_v, z, z_u, z_v)``: coordinate c of s
+#: (0, 1, 2 for x, y, z) starts at ``POINT_STRIDE * c``, that is at ``POINT_X``, ``POINT_Y``,
+#: ``POINT_Z``; within it, its value, u- and v-derivative are at ``VALUE``, ``D_U``, ``D_V``:
+#: ``q[POINT_Y + D_U]`` is y_u.
+POINT_STRIDE = 3
+POINT_X, POINT_Y, POINT_Z = 0, POINT_STRIDE, 2 * POINT_STRIDE
+VALUE, D_U, D_V = 0, 1, 2
+POINT_OUTPUTS = 3 * POINT_STRIDE
+#: The interval kernel's outputs: the same nine quantities as ``(lo, hi)`` pairs, then the
+#: domain flag: coordinate c starts at ``INTERVAL_STRIDE * c`` (``INTERVAL_X``, ...), and the
+#: lower bounds of its value, u- and v-derivative are at ``2 * VALUE``, ``2 * D_U``,
+#: ``2 * D_V`` within it, named ``LO_VALUE``, ``LO_D_U``, ``LO_D_V`` (each upper bound right
+#: after its lower: ``r[INTERVAL_Z + LO_D_V + 1]`` is the upper bound of Z_v);
+#: ``r[INTERVAL_FLAG]`` is the flag.
+INTERVAL_STRIDE = 2 * POINT_STRIDE
+INTERVAL_X, INTERVAL_Y, INTERVAL_Z = 0, INTERVAL_STRIDE, 2 * INTERVAL_STRIDE
+LO_VALUE, LO_D_U, LO_D_V = 2 * VALUE, 2 * D_U, 2 * D_V
+INTERVAL_FLAG = 3 * INTERVAL_STRIDE
+INTERVAL_OUTPUTS = INTERVAL_FLAG + 1
+
 #: Signature of the point kernel (value and both tangents of x, y, z).
-POINT_SIG = types.UniTuple(types.float64, 9)(types.float64, types.float64, types.float64[::1])
+POINT_SIG = types.UniTuple(types.float64, POINT_OUTPUTS)(
+    types.float64, types.float64, types.float64[::1])
 #: Signature of the interval kernel (18 bounds and the domain flag).
-INTERVAL_SIG = types.UniTuple(types.float64, 19)(
+INTERVAL_SIG = types.UniTuple(types.float64, INTERVAL_OUTPUTS)(
     types.float64, types.float64, types.float64, types.float64, types.float64[::1])
 #: First-class function types, for kernels that take a surface as an argument.
 POINT_FN = types.FunctionType(POINT_SIG)
@@ -129,11 +154,11 @@ class Kernels:
         """
         u, v = np.broadcast_arrays(np.asarray(u, np.float64), np.asarray(v, np.float64))
         shape = u.shape
-        out = np.empty((u.size, 9))
+        out = np.empty((u.size, POINT_OUTPUTS))
         _evaluate_points(self.point, np.ascontiguousarray(u.ravel()),
                          np.ascontiguousarray(v.ravel()), _params(params), out)
-        out = out.reshape(shape + (3, 3))
-        return out[..., 0], out[..., 1], out[..., 2]
+        out = out.reshape(shape + (3, POINT_STRIDE))
+        return out[..., VALUE], out[..., D_U], out[..., D_V]
 
     def enclose(self, u, v, params=()):
         """Interval enclosures over the box ``u × v`` (each a ``(lo, hi)`` pair).
@@ -147,8 +172,8 @@ class Kernels:
         """
         r = self.interval(float(u[0]), float(u[1]), float(v[0]), float(v[1]),
                           _params(params))
-        b = np.array(r[:18]).reshape(3, 3, 2)
-        return b[:, 0], b[:, 1], b[:, 2], bool(r[18])
+        b = np.array(r[:INTERVAL_FLAG]).reshape(3, 3, 2)
+        return (b[:, VALUE], b[:, D_U], b[:, D_V], bool(r[INTERVAL_FLAG]))
 
 
 def _params(params) -> np.ndarray:
@@ -161,14 +186,15 @@ def _params(params) -> np.ndarray:
 def _evaluate_points(point, u, v, p, out):
     for k in range(u.size):
         r = point(u[k], v[k], p)
-        for j in range(9):
+        for j in range(POINT_OUTPUTS):
             out[k, j] = r[j]
 
 
 # -- source generation ------------------------------------------------------------------
 
 def surface_outputs(g: Graph, xyz: list[int]) -> list[int | None]:
-    """The nine outputs ``x, x_u, x_v, y, …, z_v`` of a surface, tangents added to ``g``."""
+    """The nine outputs ``x, x_u, x_v, y, …, z_v`` of a surface, tangents added to ``g``, in
+    the order the offsets :data:`POINT_X`, :data:`D_U`, ... name."""
     out: list[int | None] = []
     for node, (du, dv) in zip(xyz, tangents(g, xyz), strict=True):
         out += [node, du, dv]
@@ -338,11 +364,11 @@ def evaluate_second(second, u, v, params=()):
     """s_uu, s_uv, s_vv at the points ``(u, v)`` (arrays of equal shape) from
     :func:`compile_second`'s kernel; each of shape ``u.shape + (3,)``."""
     u, v = np.broadcast_arrays(np.asarray(u, np.float64), np.asarray(v, np.float64))
-    out = np.empty((u.size, 9))
+    out = np.empty((u.size, POINT_OUTPUTS))
     _evaluate_points(second, np.ascontiguousarray(u.ravel()), np.ascontiguousarray(v.ravel()),
                      _params(params), out)
-    out = out.reshape(u.shape + (3, 3))
-    return out[..., 0], out[..., 1], out[..., 2]
+    out = out.reshape(u.shape + (3, POINT_STRIDE))
+    return out[..., VALUE], out[..., D_U], out[..., D_V]
 
 
 def _load(source: str, key: str):

@@ -44,7 +44,20 @@ import numba
 import numpy as np
 from numba import types
 
-from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .codegen import (
+    D_U,
+    D_V,
+    INTERVAL_FLAG,
+    INTERVAL_FN,
+    INTERVAL_STRIDE,
+    LO_D_U,
+    LO_D_V,
+    LO_VALUE,
+    POINT_FN,
+    POINT_STRIDE,
+    VALUE,
+    njit_first_class,
+)
 from .interval import iadd, ihull, iintersect, imul, isub
 from .rounding import MAX
 
@@ -110,21 +123,22 @@ def _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, wreath):
     ru = interval(u_lo, u_hi, v0, v0, p) if wreath else rf
     rv = interval(u0, u0, v_lo, v_hi, p) if wreath else rf
     for j in range(3):                # interval results hold x, x_u, x_v, y, ... as bound pairs
-        b = 6 * j
-        rec[S0 + 2 * j], rec[S0 + 2 * j + 1] = r0[b], r0[b + 1]
-        rec[SU_LINE + 2 * j], rec[SU_LINE + 2 * j + 1] = ru[b + 2], ru[b + 3]
-        rec[SV_LINE + 2 * j], rec[SV_LINE + 2 * j + 1] = rv[b + 4], rv[b + 5]
-        rec[BOX + 2 * j], rec[BOX + 2 * j + 1] = rf[b], rf[b + 1]
-        rec[SU + 2 * j], rec[SU + 2 * j + 1] = rf[b + 2], rf[b + 3]
-        rec[SV + 2 * j], rec[SV + 2 * j + 1] = rf[b + 4], rf[b + 5]
+        b = INTERVAL_STRIDE * j
+        v, du, dv = b + LO_VALUE, b + LO_D_U, b + LO_D_V
+        rec[S0 + 2 * j], rec[S0 + 2 * j + 1] = r0[v], r0[v + 1]
+        rec[SU_LINE + 2 * j], rec[SU_LINE + 2 * j + 1] = ru[du], ru[du + 1]
+        rec[SV_LINE + 2 * j], rec[SV_LINE + 2 * j + 1] = rv[dv], rv[dv + 1]
+        rec[BOX + 2 * j], rec[BOX + 2 * j + 1] = rf[v], rf[v + 1]
+        rec[SU + 2 * j], rec[SU + 2 * j + 1] = rf[du], rf[du + 1]
+        rec[SV + 2 * j], rec[SV + 2 * j + 1] = rf[dv], rf[dv + 1]
     rec[DU], rec[DU + 1] = isub(u_lo, u_hi, u0, u0)
     rec[DV], rec[DV + 1] = isub(v_lo, v_hi, v0, v0)
     q = point(u0, v0, p)
     for j in range(3):
-        rec[P0 + j] = q[3 * j]
-        rec[TU + j] = q[3 * j + 1]
-        rec[TV + j] = q[3 * j + 2]
-    rec[FLAGS] = _flags(rec, rf[18] != 0.0 or r0[18] != 0.0)
+        rec[P0 + j] = q[POINT_STRIDE * j + VALUE]
+        rec[TU + j] = q[POINT_STRIDE * j + D_U]
+        rec[TV + j] = q[POINT_STRIDE * j + D_V]
+    rec[FLAGS] = _flags(rec, rf[INTERVAL_FLAG] != 0.0 or r0[INTERVAL_FLAG] != 0.0)
 
 
 @njit_first_class(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)

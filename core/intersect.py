@@ -38,7 +38,17 @@ from numba import prange, types
 
 from . import enclosure as enc
 from . import reference as ref
-from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .codegen import (
+    INTERVAL_FLAG,
+    INTERVAL_FN,
+    INTERVAL_X,
+    INTERVAL_Y,
+    INTERVAL_Z,
+    LO_D_U,
+    LO_D_V,
+    POINT_FN,
+    njit_first_class,
+)
 from .config import NEWTON_MARGIN, ReferenceOptions
 from .ray_bounds import TINY, leaf_entry, ray_entry, regular, regular_bounds
 from .tree import LEAF, NODE, TreeRecords, newton_region
@@ -437,10 +447,12 @@ def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
     arithmetic throughout; False where a formula is not proven differentiable on the part.
     """
     r = interval(u_lo, u_hi, v_lo, v_hi, p)
-    if r[18] != 0.0:
+    if r[INTERVAL_FLAG] != 0.0:
         return False
-    return regular_bounds(r[2], r[3], r[8], r[9], r[14], r[15], r[4], r[5], r[10], r[11],
-                          r[16], r[17], d0, d1, d2)
+    xu, yu, zu = INTERVAL_X + LO_D_U, INTERVAL_Y + LO_D_U, INTERVAL_Z + LO_D_U
+    xv, yv, zv = INTERVAL_X + LO_D_V, INTERVAL_Y + LO_D_V, INTERVAL_Z + LO_D_V
+    return regular_bounds(r[xu], r[xu + 1], r[yu], r[yu + 1], r[zu], r[zu + 1],
+                          r[xv], r[xv + 1], r[yv], r[yv + 1], r[zv], r[zv + 1], d0, d1, d2)
 
 
 @numba.njit(inline="always", **_HOT)

@@ -106,7 +106,18 @@ import numba
 import numpy as np
 from numba import types
 
-from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .codegen import (
+    INTERVAL_FLAG,
+    INTERVAL_FN,
+    INTERVAL_STRIDE,
+    LO_D_U,
+    LO_D_V,
+    LO_VALUE,
+    POINT_FN,
+    POINT_STRIDE,
+    VALUE,
+    njit_first_class,
+)
 from .config import ReferenceOptions
 from .interval import iadd, idiv, imul, isub
 
@@ -247,32 +258,41 @@ def _enclose(interval, p, u_lo, u_hi, v_lo, v_hi, ax, ray, e):
     value form is proven (``e`` also holds g at the centre), 1 when only the plain interval
     values are valid (a formula is undefined somewhere in the box).
     """
-    bi, bj, bk = 6 * ax[0], 6 * ax[1], 6 * ax[2]
+    bi, bj, bk = INTERVAL_STRIDE * ax[0], INTERVAL_STRIDE * ax[1], INTERVAL_STRIDE * ax[2]
     oi, oj, ok, di, dj, dk = ray[0], ray[1], ray[2], ray[3], ray[4], ray[5]
     r = interval(u_lo, u_hi, v_lo, v_hi, p)
-    if not (r[bi] <= r[bi + 1] and r[bj] <= r[bj + 1] and r[bk] <= r[bk + 1]):
+    # the three coordinates' bounds in r: value at b + LO_VALUE, derivatives at b + LO_D_U,
+    # b + LO_D_V (each lower bound, its upper right after)
+    if not (r[bi + LO_VALUE] <= r[bi + LO_VALUE + 1] and r[bj + LO_VALUE] <= r[bj + LO_VALUE + 1]
+            and r[bk + LO_VALUE] <= r[bk + LO_VALUE + 1]):
         return -1
     # Plain interval values of s - o, g1, g2 and the derivatives
-    a_lo, a_hi = isub(r[bi], r[bi + 1], oi, oi)
-    b_lo, b_hi = isub(r[bj], r[bj + 1], oj, oj)
-    c_lo, c_hi = isub(r[bk], r[bk + 1], ok, ok)
+    a_lo, a_hi = isub(r[bi + LO_VALUE], r[bi + LO_VALUE + 1], oi, oi)
+    b_lo, b_hi = isub(r[bj + LO_VALUE], r[bj + LO_VALUE + 1], oj, oj)
+    c_lo, c_hi = isub(r[bk + LO_VALUE], r[bk + LO_VALUE + 1], ok, ok)
     g1_lo, g1_hi = _lin(dk, a_lo, a_hi, di, c_lo, c_hi)
     g2_lo, g2_hi = _lin(dk, b_lo, b_hi, dj, c_lo, c_hi)
-    j11_lo, j11_hi = _lin(dk, r[bi + 2], r[bi + 3], di, r[bk + 2], r[bk + 3])
-    j12_lo, j12_hi = _lin(dk, r[bi + 4], r[bi + 5], di, r[bk + 4], r[bk + 5])
-    j21_lo, j21_hi = _lin(dk, r[bj + 2], r[bj + 3], dj, r[bk + 2], r[bk + 3])
-    j22_lo, j22_hi = _lin(dk, r[bj + 4], r[bj + 5], dj, r[bk + 4], r[bk + 5])
+    j11_lo, j11_hi = _lin(dk, r[bi + LO_D_U], r[bi + LO_D_U + 1],
+                          di, r[bk + LO_D_U], r[bk + LO_D_U + 1])
+    j12_lo, j12_hi = _lin(dk, r[bi + LO_D_V], r[bi + LO_D_V + 1],
+                          di, r[bk + LO_D_V], r[bk + LO_D_V + 1])
+    j21_lo, j21_hi = _lin(dk, r[bj + LO_D_U], r[bj + LO_D_U + 1],
+                          dj, r[bk + LO_D_U], r[bk + LO_D_U + 1])
+    j22_lo, j22_hi = _lin(dk, r[bj + LO_D_V], r[bj + LO_D_V + 1],
+                          dj, r[bk + LO_D_V], r[bk + LO_D_V + 1])
     u0 = _mid(u_lo, u_hi)
     v0 = _mid(v_lo, v_hi)
     status = 1
-    if r[18] == 0.0:
+    if r[INTERVAL_FLAG] == 0.0:
         # Mean value form around the centre, intersected with the plain values (Eq. 2.7)
         q = interval(u0, u0, v0, v0, p)
-        if q[18] == 0.0 and q[bi] <= q[bi + 1] and q[bj] <= q[bj + 1] and q[bk] <= q[bk + 1]:
+        if q[INTERVAL_FLAG] == 0.0 and q[bi + LO_VALUE] <= q[bi + LO_VALUE + 1] \
+                and q[bj + LO_VALUE] <= q[bj + LO_VALUE + 1] \
+                and q[bk + LO_VALUE] <= q[bk + LO_VALUE + 1]:
             status = 0
-            ac_lo, ac_hi = isub(q[bi], q[bi + 1], oi, oi)
-            bc_lo, bc_hi = isub(q[bj], q[bj + 1], oj, oj)
-            cc_lo, cc_hi = isub(q[bk], q[bk + 1], ok, ok)
+            ac_lo, ac_hi = isub(q[bi + LO_VALUE], q[bi + LO_VALUE + 1], oi, oi)
+            bc_lo, bc_hi = isub(q[bj + LO_VALUE], q[bj + LO_VALUE + 1], oj, oj)
+            cc_lo, cc_hi = isub(q[bk + LO_VALUE], q[bk + LO_VALUE + 1], ok, ok)
             g1c_lo, g1c_hi = _lin(dk, ac_lo, ac_hi, di, cc_lo, cc_hi)
             g2c_lo, g2c_hi = _lin(dk, bc_lo, bc_hi, dj, cc_lo, cc_hi)
             du_lo, du_hi = isub(u_lo, u_hi, u0, u0)
@@ -283,8 +303,9 @@ def _enclose(interval, p, u_lo, u_hi, v_lo, v_hi, ax, ray, e):
             m_lo, m_hi = _mean_value(g2c_lo, g2c_hi, du_lo, du_hi, j21_lo, j21_hi,
                                      dv_lo, dv_hi, j22_lo, j22_hi)
             g2_lo, g2_hi = _meet(g2_lo, g2_hi, m_lo, m_hi)
-            m_lo, m_hi = _mean_value(cc_lo, cc_hi, du_lo, du_hi, r[bk + 2], r[bk + 3],
-                                     dv_lo, dv_hi, r[bk + 4], r[bk + 5])
+            m_lo, m_hi = _mean_value(cc_lo, cc_hi, du_lo, du_hi, r[bk + LO_D_U],
+                                     r[bk + LO_D_U + 1], dv_lo, dv_hi, r[bk + LO_D_V],
+                                     r[bk + LO_D_V + 1])
             c_lo, c_hi = _meet(c_lo, c_hi, m_lo, m_hi)
             _store(e, _G1C, g1c_lo, g1c_hi)
             _store(e, _G2C, g2c_lo, g2c_hi)
@@ -671,7 +692,7 @@ def _trace_ray(point, interval, p, dom, o, d, tmin, tmax, max_boxes, min_width, 
         und_v = min(max(und_v, dom[2]), dom[3])
         q = point(und_u, und_v, p)
         out[OUT_U], out[OUT_V] = und_u, und_v
-        t_est = (q[3 * ax[2]] - ray[2]) / ray[5]
+        t_est = (q[POINT_STRIDE * ax[2] + VALUE] - ray[2]) / ray[5]
         out[OUT_T] = t_est if math.isfinite(t_est) else out[OUT_TLO]
         return
     if best_hi < _INF:

@@ -38,7 +38,15 @@ import numpy as np
 from numba import prange, types
 
 from . import enclosure as enc
-from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .codegen import (
+    INTERVAL_FLAG,
+    INTERVAL_FN,
+    INTERVAL_STRIDE,
+    LO_D_U,
+    LO_D_V,
+    POINT_FN,
+    njit_first_class,
+)
 from .config import NEWTON_MARGIN, TreeOptions
 from .interval import iadd, ihull, iintersect, imul, isub
 
@@ -96,12 +104,13 @@ def _newton_tangents(interval, p, domain, leaves, margin, out):
         e_lo, e_hi, f_lo, f_hi = newton_region(domain, leaves[j], margin)
         r = interval(e_lo, e_hi, f_lo, f_hi, p)
         for c in range(3):
-            if r[18] != 0.0:
+            if r[INTERVAL_FLAG] != 0.0:
                 out[j, 2 * c], out[j, 2 * c + 1] = -math.inf, math.inf
                 out[j, 6 + 2 * c], out[j, 7 + 2 * c] = -math.inf, math.inf
             else:
-                out[j, 2 * c], out[j, 2 * c + 1] = r[6 * c + 2], r[6 * c + 3]
-                out[j, 6 + 2 * c], out[j, 7 + 2 * c] = r[6 * c + 4], r[6 * c + 5]
+                at = INTERVAL_STRIDE * c
+                out[j, 2 * c], out[j, 2 * c + 1] = r[at + LO_D_U], r[at + LO_D_U + 1]
+                out[j, 6 + 2 * c], out[j, 7 + 2 * c] = r[at + LO_D_V], r[at + LO_D_V + 1]
 
 
 #: build_tree's ``progress`` callback while it runs (called from the numba level loop).
