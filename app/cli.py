@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import __version__
 from ..core.coloring import MAPPED
-from ..core.config import ENCLOSURES, TraceOptions, TreeOptions
+from ..core.config import ENCLOSURES, Enclosure, TraceOptions, TreeOptions
 from ..core.expr import FormulaError, Graph, printable
 from ..core.scene import COLOR_MODES, SceneError, Surface, load_surface, resolve, sample_names
 from . import files
@@ -384,7 +384,7 @@ def cmd_gui(args) -> int:
 
     tree = tree_options(args)
     if args.axis_boxes:
-        tree = replace(tree, enclosure="box")
+        tree = replace(tree, enclosure=Enclosure.BOX.value)
     view = {"colour_by": args.colour, "heat_quantity": args.heatmap, "cover": args.cover,
             "show_boxes": args.show_boxes, "show_parallelograms": args.parallelograms,
             "color_by": args.color_by}
@@ -743,14 +743,16 @@ def cmd_inspect(args) -> int:
 def _inspect_surface(surface, values, options: TreeOptions):
     """The summary of one surface's tree (and the tree): its per-level volumes against the
     twin tree of the other enclosure kind, built on the same parts."""
+    from dataclasses import replace
+
     from ..core.tree import build_tree
 
     kernels = surface.kernels()
-    # the same subdivision for both kinds: only the enclosures differ
-    other = "box" if options.enclosure == "parallelepiped" else "parallelepiped"
-    tree = build_tree(surface, options, values)
-    twin = build_tree(surface, TreeOptions(**{**options.as_dict(), "enclosure": other}), values)
-    pp, box = (tree, twin) if options.enclosure == "parallelepiped" else (twin, tree)
+    # the same subdivision for every kind: only the enclosures differ
+    trees = {kind: build_tree(surface, replace(options, enclosure=kind.value), values)
+             for kind in Enclosure}
+    tree = trees[Enclosure(options.enclosure)]
+    pp, box = trees[Enclosure.PARALLELEPIPED], trees[Enclosure.BOX]
     levels = []
     for a, b in zip(pp.levels(), box.levels(), strict=True):
         levels.append({"level": a["level"], "nodes": a["nodes"],

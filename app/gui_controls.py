@@ -21,6 +21,7 @@ import math
 
 from vtkmodules.vtkRenderingCore import vtkTextProperty
 
+from ..core.config import Enclosure
 from .gui_text import elide, text_scale
 
 #: Font size of the sliders' titles and values at the design size (app.gui_text): VTK sizes
@@ -395,8 +396,10 @@ def layout(app) -> None:
              "colour", next(b), label=color_by_title)
     param_sliders(app)
     checks = iter(checkbox_row(7))
-    c.checkbox("enclosure", lambda on: app.set_enclosure("box" if on else "parallelepiped"),
-               app.tree_options.enclosure == "box", "axis boxes", next(checks))
+    # the paper's parallelepipeds, or ticked the axis boxes it argues against (Sect. 2)
+    c.checkbox("enclosure", lambda on: app.set_enclosure(
+        (Enclosure.BOX if on else Enclosure.PARALLELEPIPED).value),
+        app.tree_options.enclosure == Enclosure.BOX, Enclosure.BOX.plural, next(checks))
     c.checkbox("reduce", app.set_reduce, app.tree_options.reduce, "reduction", next(checks))
     c.checkbox("tightness", lambda on: app.set_colour_by("tightness" if on else "level"),
                app.colour_by == "tightness", "colour: tightness", next(checks))

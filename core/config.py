@@ -15,6 +15,7 @@ Examples
 
 from __future__ import annotations
 
+import enum
 from dataclasses import asdict, dataclass, fields
 
 #: How far Newton's iteration may leave a leaf, as a fraction of the leaf's widths on every
@@ -25,9 +26,51 @@ from dataclasses import asdict, dataclass, fields
 #: leaf the only one of the region without a kernel call.
 NEWTON_MARGIN = 0.5
 
-#: The two kinds of enclosure of a part (Sect. 2): the paper's oriented parallelepiped, and the
-#: axis-aligned box of the interval values X, Y, Z that the paper argues against.
-ENCLOSURES = ("parallelepiped", "box")
+
+class Enclosure(enum.StrEnum):
+    """The kinds of enclosure of a part (Sect. 2): the paper's oriented parallelepiped, and the
+    axis-aligned box of the interval values X, Y, Z that the paper argues against.
+
+    Each member is its own string (``Enclosure.BOX == "box"``), and the strings are the public
+    names (surface and scene files, ``--enclosure``, the statistics, ``TreeOptions``): what
+    builds, inspects or shows the enclosures loops over this class, so that a new kind is one
+    member here and its case in :func:`core.enclosure.directions` and
+    :func:`core.enclosure.extent`.
+
+    Examples
+    --------
+    >>> Enclosure("box").oriented, Enclosure.PARALLELEPIPED.oriented
+    (False, True)
+    >>> [str(kind) for kind in Enclosure]
+    ['parallelepiped', 'box']
+    """
+
+    PARALLELEPIPED = "parallelepiped"
+    BOX = "box"
+
+    @property
+    def oriented(self) -> bool:
+        """Whether the slabs follow the part (the normal and the side faces of Fig. 5, and
+        the mean value form of Eq. 2.7), rather than the axes."""
+        return self is Enclosure.PARALLELEPIPED
+
+    @property
+    def plural(self) -> str:
+        """The kind's name for many of them, in the GUI and the command line's tables."""
+        return {Enclosure.PARALLELEPIPED: "parallelepipeds", Enclosure.BOX: "axis boxes"}[self]
+
+    @classmethod
+    def of(cls, name: str) -> Enclosure:
+        """The member named ``name``; a ``ValueError`` in one line that lists the kinds."""
+        try:
+            return cls(name)
+        except ValueError:
+            raise ValueError(f"enclosure must be one of {', '.join(ENCLOSURES)}, "
+                             f"got {name!r}") from None
+
+
+#: The names of the kinds of :class:`Enclosure`, in order (the ``--enclosure`` choices).
+ENCLOSURES = tuple(kind.value for kind in Enclosure)
 
 
 class _Options:
@@ -86,7 +129,8 @@ class TreeOptions(_Options):
         (``core.tree.SINGULAR_RATIO``: finite but huge tangents beside such a line). Without
         it, the parts along a singular line would multiply until ``max_parts``.
     enclosure : str
-        ``"parallelepiped"`` (Sect. 2) or ``"box"`` (axis-aligned interval box).
+        The name of an :class:`Enclosure`: ``"parallelepiped"`` (Sect. 2) or ``"box"``
+        (axis-aligned interval box).
     reduce : bool
         Bottom-up reduction of each parent by its children's extents (Sect. 4).
     box_if_tighter : bool
@@ -105,7 +149,7 @@ class TreeOptions(_Options):
     min_width: float = 1e-10
     max_parts: int = 1_000_000
     singular_width: float = 1e-3
-    enclosure: str = "parallelepiped"
+    enclosure: str = Enclosure.PARALLELEPIPED.value
     reduce: bool = True
     box_if_tighter: bool = True
 
@@ -124,9 +168,7 @@ class TreeOptions(_Options):
             raise ValueError(f"singular_width must be in [0, 1), got {self.singular_width!r}")
         if not self.max_parts >= 1:
             raise ValueError(f"max_parts must be >= 1, got {self.max_parts!r}")
-        if self.enclosure not in ENCLOSURES:
-            raise ValueError(f"enclosure must be one of {', '.join(ENCLOSURES)}, "
-                             f"got {self.enclosure!r}")
+        Enclosure.of(self.enclosure)
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,8 @@ form is not proven: the slabs then come from ``(X, Y, Z)`` alone, which encloses
 value. Where the normal vanishes at the centre (poles, cusps, pinch points) the directions fall
 back to an orthonormal frame around whatever tangent there is, or to the axes.
 
-The naive alternative the paper argues against, ``enclosure = "box"``, is the axis-aligned box
+The naive alternative the paper argues against, ``enclosure = "box"`` (the kinds are
+:class:`core.config.Enclosure`), is the axis-aligned box
 ``X × Y × Z``: the same slabs with the axes as normals and no mean value form.
 
 A part is described by a *record*, a float64 row of :data:`RECORD` numbers filled by
@@ -58,6 +59,7 @@ from .codegen import (
     VALUE,
     njit_first_class,
 )
+from .config import Enclosure
 from .interval import iadd, ihull, iintersect, imul, isub
 from .rounding import MAX
 
@@ -469,7 +471,8 @@ class PartEnclosure:
         return parallelepiped_frame(self.directions, self.slabs)
 
 
-def enclose_part(kernels, u, v, params=(), enclosure: str = "parallelepiped") -> PartEnclosure:
+def enclose_part(kernels, u, v, params=(), enclosure: str = Enclosure.PARALLELEPIPED
+                 ) -> PartEnclosure:
     """The enclosure of the part ``u × v`` of a surface (Sect. 2).
 
     Parameters
@@ -479,7 +482,8 @@ def enclose_part(kernels, u, v, params=(), enclosure: str = "parallelepiped") ->
     u, v : (lo, hi)
         The part's parameter intervals.
     params : parameter values in kernel order.
-    enclosure : ``"parallelepiped"`` or ``"box"``.
+    enclosure : the name of an :class:`core.config.Enclosure` (``"parallelepiped"``,
+        ``"box"``).
 
     Examples
     --------
@@ -489,8 +493,7 @@ def enclose_part(kernels, u, v, params=(), enclosure: str = "parallelepiped") ->
     >>> e.volume < e.box_volume
     True
     """
-    if enclosure not in ("parallelepiped", "box"):
-        raise ValueError(f"enclosure must be 'parallelepiped' or 'box', got {enclosure!r}")
+    kind = Enclosure.of(enclosure)
     u = (float(u[0]), float(u[1]))
     v = (float(v[0]), float(v[1]))
     if not (u[0] <= u[1] and v[0] <= v[1]):
@@ -500,7 +503,7 @@ def enclose_part(kernels, u, v, params=(), enclosure: str = "parallelepiped") ->
         p = np.zeros(1)
     rec = np.empty(RECORD)
     part_record(kernels.point, kernels.interval, u[0], u[1], v[0], v[1], p, rec)
-    oriented = enclosure == "parallelepiped"
+    oriented = kind.oriented
     m = np.empty((3, 3))
     degenerate = directions(rec, oriented, m)
     b = np.empty((3, 2))

@@ -47,7 +47,7 @@ from .codegen import (
     POINT_FN,
     njit_first_class,
 )
-from .config import NEWTON_MARGIN, TreeOptions
+from .config import NEWTON_MARGIN, Enclosure, TreeOptions
 from .interval import iadd, ihull, iintersect, imul, isub
 
 #: Node flag bits above the record's FLAG_* bits (core.enclosure): the limit that stopped it.
@@ -782,7 +782,7 @@ def build_tree(surface, options: TreeOptions | None = None, params=None,
     finally:
         _progress[0] = None
     n = len(level)
-    oriented = options.enclosure == "parallelepiped"
+    oriented = Enclosure(options.enclosure).oriented
     dirs = np.empty((n, 3, 3))
     unreduced = np.empty((n, 3, 2))
     flags |= _enclose_nodes(recs, oriented, dirs, unreduced)
