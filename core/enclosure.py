@@ -62,6 +62,7 @@ from .codegen import (
 from .config import Enclosure
 from .interval import iadd, ihull, iintersect, imul, isub
 from .rounding import MAX
+from .vectors import dot_at, midpoint
 
 # -- the part record ---------------------------------------------------------------------
 #: Offsets into a record. Each interval vector is 6 numbers: x_lo, x_hi, y_lo, y_hi, z_lo, z_hi.
@@ -117,8 +118,8 @@ def _flags(rec, undefined):
 @njit_first_class(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW, types.boolean),
             **_JIT)
 def _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, wreath):
-    u0 = 0.5 * u_lo + 0.5 * u_hi
-    v0 = 0.5 * v_lo + 0.5 * v_hi
+    u0 = midpoint(u_lo, u_hi)
+    v0 = midpoint(v_lo, v_hi)
     r0 = interval(u0, u0, v0, v0, p)
     rf = interval(u_lo, u_hi, v_lo, v_hi, p)
     # the lines of the wreath, or the whole part's derivatives in their place
@@ -166,16 +167,6 @@ def part_record_plain(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
     _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, False)
 
 
-@numba.njit(types.UniTuple(_F8, 2)(_F8, _F8, _F8, _ROW, types.int64), inline="always", **_JIT)
-def _dot(m0, m1, m2, rec, at):
-    """Enclosure of m·I for the exact vector m and the interval vector at ``rec[at:at+6]``."""
-    lo, hi = imul(m0, m0, rec[at], rec[at + 1])
-    a, b = imul(m1, m1, rec[at + 2], rec[at + 3])
-    lo, hi = iadd(lo, hi, a, b)
-    a, b = imul(m2, m2, rec[at + 4], rec[at + 5])
-    return iadd(lo, hi, a, b)
-
-
 @numba.njit(types.UniTuple(_F8, 2)(_F8, _F8, _F8, _ROW, types.boolean), **_JIT)
 def extent(m0, m1, m2, rec, mean_value):
     """Rigorous bounds of m·s(u, v) over the part of ``rec``, for the direction m.
@@ -189,23 +180,23 @@ def extent(m0, m1, m2, rec, mean_value):
     The part [0, 1]×[0, 1] of the plane z = 0 has the slab [0, 0] along the z-axis.
     """
     flags = int(rec[FLAGS])
-    lo, hi = _dot(m0, m1, m2, rec, BOX)
+    lo, hi = dot_at(m0, m1, m2, rec, BOX)
     if flags & FLAG_EMPTY:
         return math.nan, math.nan
     if not mean_value or flags & FLAG_UNDEFINED:
         return lo, hi
-    c_lo, c_hi = _dot(m0, m1, m2, rec, S0)
+    c_lo, c_hi = dot_at(m0, m1, m2, rec, S0)
     # along the u-line first, then across (Fig. 4)
-    a_lo, a_hi = _dot(m0, m1, m2, rec, SU_LINE)
+    a_lo, a_hi = dot_at(m0, m1, m2, rec, SU_LINE)
     a_lo, a_hi = imul(rec[DU], rec[DU + 1], a_lo, a_hi)
-    b_lo, b_hi = _dot(m0, m1, m2, rec, SV)
+    b_lo, b_hi = dot_at(m0, m1, m2, rec, SV)
     b_lo, b_hi = imul(rec[DV], rec[DV + 1], b_lo, b_hi)
     a_lo, a_hi = iadd(a_lo, a_hi, b_lo, b_hi)
     w1_lo, w1_hi = iadd(c_lo, c_hi, a_lo, a_hi)
     # along the v-line first
-    a_lo, a_hi = _dot(m0, m1, m2, rec, SV_LINE)
+    a_lo, a_hi = dot_at(m0, m1, m2, rec, SV_LINE)
     a_lo, a_hi = imul(rec[DV], rec[DV + 1], a_lo, a_hi)
-    b_lo, b_hi = _dot(m0, m1, m2, rec, SU)
+    b_lo, b_hi = dot_at(m0, m1, m2, rec, SU)
     b_lo, b_hi = imul(rec[DU], rec[DU + 1], b_lo, b_hi)
     a_lo, a_hi = iadd(a_lo, a_hi, b_lo, b_hi)
     w2_lo, w2_hi = iadd(c_lo, c_hi, a_lo, a_hi)

@@ -52,6 +52,7 @@ from .codegen import (
 from .config import NEWTON_MARGIN, ReferenceOptions
 from .ray_bounds import TINY, leaf_entry, ray_entry, regular, regular_bounds
 from .tree import LEAF, NODE, TreeRecords, newton_region
+from .vectors import midpoint, quarter, widened
 
 # the certified search of one ray (for _settle), its output row and heap row widths
 _certified_ray = ref._trace_ray
@@ -475,17 +476,14 @@ def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, s_u, s_v, fr
     returns the new top. Rows of ``sub``: a_lo, a_hi, c_lo, c_hi, depth, lower bound of t.
     Nothing is pushed when the stack is full or the box cannot be halved: the box is then
     left unsettled (``counts[UNSETTLED]``)."""
-    am = 0.5 * a_lo + 0.5 * a_hi
-    cm = 0.5 * c_lo + 0.5 * c_hi
+    am = midpoint(a_lo, a_hi)
+    cm = midpoint(c_lo, c_hi)
     if top + 4 > sub.shape[0] or not (a_lo < am < a_hi and c_lo < cm < c_hi):
         _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi)
         return top
     start = top
     for q in range(4):
-        q_lo = a_lo if q % 2 == 0 else am
-        q_hi = am if q % 2 == 0 else a_hi
-        r_lo = c_lo if q < 2 else cm
-        r_hi = cm if q < 2 else c_hi
+        q_lo, q_hi, r_lo, r_hi = quarter(a_lo, a_hi, c_lo, c_hi, am, cm, q)
         t = ray_entry(centre, s_u, s_v, u0, v0, q_lo, q_hi, r_lo, r_hi, ray.o0, ray.o1,
                       ray.o2, ray.d0, ray.d1, ray.d2, ray.tmin, tmax, frame)
         if t == math.inf:
@@ -557,10 +555,8 @@ def _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, centre, s_u, s_v, frame
             continue
         u, v, t = _start(s0, rec[enc.TU:enc.TU + 3], rec[enc.TV:enc.TV + 3], a_c, c_c, ray)
         # as in a leaf, Newton may leave the sub-part by MARGIN (within the surface's domain)
-        hu = MARGIN * (a_hi - a_lo)
-        hv = MARGIN * (c_hi - c_lo)
-        e_lo, e_hi = max(root[0], a_lo - hu), min(root[1], a_hi + hu)
-        f_lo, f_hi = max(root[2], c_lo - hv), min(root[3], c_hi + hv)
+        e_lo, e_hi, f_lo, f_hi = widened(a_lo, a_hi, c_lo, c_hi, MARGIN, root[0], root[1],
+                                         root[2], root[3])
         if not (e_lo <= u <= e_hi and f_lo <= v <= f_hi):
             # the parallelogram is met outside (a grazing ray): start at the centre, at the
             # ray's point nearest to it

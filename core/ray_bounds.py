@@ -61,13 +61,14 @@ def _lo_hi(m, a_lo, a_hi):
 
 
 @numba.njit(inline="always", **_JIT)
-def dot_bounds(m0, m1, m2, a):
+def dot_terms(m0, m1, m2, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi):
     """Float bounds (lo, hi) of m·A for the exact vector m and the interval vector
-    ``a[0:6]`` = (x_lo, x_hi, y_lo, y_hi, z_lo, z_hi), and the magnitude T of its terms —
-    unwidened: the caller widens the whole expression once."""
-    l0, h0, t0 = _lo_hi(m0, a[0], a[1])
-    l1, h1, t1 = _lo_hi(m1, a[2], a[3])
-    l2, h2, t2 = _lo_hi(m2, a[4], a[5])
+    A = [x_lo, x_hi] × [y_lo, y_hi] × [z_lo, z_hi], and the magnitude T of its terms —
+    unwidened: the caller widens the whole expression once. The per-ray counterpart of the
+    outward-rounded :func:`core.vectors.dot` (the terms of Eq. 2.7 along m)."""
+    l0, h0, t0 = _lo_hi(m0, x_lo, x_hi)
+    l1, h1, t1 = _lo_hi(m1, y_lo, y_hi)
+    l2, h2, t2 = _lo_hi(m2, z_lo, z_hi)
     return l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
 
 
@@ -91,18 +92,9 @@ def _offset(m0, m1, m2, c0, c1, c2, c3, c4, c5, su0, su1, su2, su3, su4, su5, sv
     du_hi = a_hi - u0
     dv_lo = c_lo - v0
     dv_hi = c_hi - v0
-    l0, h0, t0 = _lo_hi(m0, c0, c1)
-    l1, h1, t1 = _lo_hi(m1, c2, c3)
-    l2, h2, t2 = _lo_hi(m2, c4, c5)
-    c_lo_, c_hi_, tc = l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
-    l0, h0, t0 = _lo_hi(m0, su0, su1)
-    l1, h1, t1 = _lo_hi(m1, su2, su3)
-    l2, h2, t2 = _lo_hi(m2, su4, su5)
-    u_lo_, u_hi_, tu = l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
-    l0, h0, t0 = _lo_hi(m0, sv0, sv1)
-    l1, h1, t1 = _lo_hi(m1, sv2, sv3)
-    l2, h2, t2 = _lo_hi(m2, sv4, sv5)
-    v_lo_, v_hi_, tv = l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
+    c_lo_, c_hi_, tc = dot_terms(m0, m1, m2, c0, c1, c2, c3, c4, c5)
+    u_lo_, u_hi_, tu = dot_terms(m0, m1, m2, su0, su1, su2, su3, su4, su5)
+    v_lo_, v_hi_, tv = dot_terms(m0, m1, m2, sv0, sv1, sv2, sv3, sv4, sv5)
     x_lo, x_hi, tx = _scaled(du_lo, du_hi, u_lo_, u_hi_)
     y_lo, y_hi, ty = _scaled(dv_lo, dv_hi, v_lo_, v_hi_)
     mo = m0 * o0 + m1 * o1 + m2 * o2
@@ -235,11 +227,9 @@ def regular(su, sv, d0, d1, d2):
 @numba.njit(inline="always", **_JIT)
 def _dot6(m0, m1, m2, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi):
     """Widened bounds of m·A, A = [x]×[y]×[z] (3 terms of 2 factors)."""
-    l0, h0, t0 = _lo_hi(m0, x_lo, x_hi)
-    l1, h1, t1 = _lo_hi(m1, y_lo, y_hi)
-    l2, h2, t2 = _lo_hi(m2, z_lo, z_hi)
-    e = WIDEN * (t0 + t1 + t2) + TINY
-    return l0 + l1 + l2 - e, h0 + h1 + h2 + e
+    lo, hi, t = dot_terms(m0, m1, m2, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi)
+    e = WIDEN * t + TINY
+    return lo - e, hi + e
 
 
 @numba.njit(**_JIT)

@@ -49,6 +49,7 @@ from .codegen import (
 )
 from .config import NEWTON_MARGIN, Enclosure, TreeOptions
 from .interval import iadd, ihull, iintersect, imul, isub
+from .vectors import dot_box, midpoint, widened
 
 #: Node flag bits above the record's FLAG_* bits (core.enclosure): the limit that stopped it.
 LIMIT_DEPTH = 16
@@ -86,11 +87,8 @@ def newton_region(domain, i, margin):
     widened by ``margin`` of its widths on every side, within the surface's domain
     (``domain[0]``, the root's). The tracer and the tree compute it with this one function,
     so both have the same bounds to the bit."""
-    u_lo, u_hi, v_lo, v_hi = domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3]
-    hu = margin * (u_hi - u_lo)
-    hv = margin * (v_hi - v_lo)
-    return (max(domain[0, 0], u_lo - hu), min(domain[0, 1], u_hi + hu),
-            max(domain[0, 2], v_lo - hv), min(domain[0, 3], v_hi + hv))
+    return widened(domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3], margin,
+                   domain[0, 0], domain[0, 1], domain[0, 2], domain[0, 3])
 
 
 @njit_first_class(types.void(INTERVAL_FN, types.float64[::1], types.float64[:, ::1],
@@ -207,8 +205,8 @@ def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_w
                 if ratio > SINGULAR_RATIO and (wu if split_u else wv) <= singular_width:
                     flags[i] |= LIMIT_SINGULAR
                     continue
-            can_u = 0.5 * (u_hi - u_lo) >= min_wu and u_lo < 0.5 * u_lo + 0.5 * u_hi < u_hi
-            can_v = 0.5 * (v_hi - v_lo) >= min_wv and v_lo < 0.5 * v_lo + 0.5 * v_hi < v_hi
+            can_u = 0.5 * (u_hi - u_lo) >= min_wu and u_lo < midpoint(u_lo, u_hi) < u_hi
+            can_v = 0.5 * (v_hi - v_lo) >= min_wv and v_lo < midpoint(v_lo, v_hi) < v_hi
             if split_u and not can_u:
                 split_u = False
             elif not split_u and not can_v:
@@ -241,11 +239,11 @@ def _subdivide(point, interval, p, root, tol, min_size, max_depth, min_wu, min_w
                 children[k, 1] = -1
                 flags[k] = 0
             if split_u:
-                mid = 0.5 * u_lo + 0.5 * u_hi
+                mid = midpoint(u_lo, u_hi)
                 domain[n, 1] = mid
                 domain[n + 1, 0] = mid
             else:
-                mid = 0.5 * v_lo + 0.5 * v_hi
+                mid = midpoint(v_lo, v_hi)
                 domain[n, 3] = mid
                 domain[n + 1, 2] = mid
             children[i, 0] = n
@@ -305,11 +303,7 @@ def _slab_extent(d0, d1, d2, m, inv_t, ok, bounds, rec):
     a0 = inv_t[0, 0] * d0 + inv_t[0, 1] * d1 + inv_t[0, 2] * d2
     a1 = inv_t[1, 0] * d0 + inv_t[1, 1] * d1 + inv_t[1, 2] * d2
     a2 = inv_t[2, 0] * d0 + inv_t[2, 1] * d1 + inv_t[2, 2] * d2
-    s_lo, s_hi = imul(a0, a0, bounds[0, 0], bounds[0, 1])
-    t_lo, t_hi = imul(a1, a1, bounds[1, 0], bounds[1, 1])
-    s_lo, s_hi = iadd(s_lo, s_hi, t_lo, t_hi)
-    t_lo, t_hi = imul(a2, a2, bounds[2, 0], bounds[2, 1])
-    s_lo, s_hi = iadd(s_lo, s_hi, t_lo, t_hi)
+    s_lo, s_hi = dot_box(a0, a1, a2, bounds)
     dj = (d0, d1, d2)
     for j in range(3):
         # r_j = d_j - sum_k m[k, j] alpha_k, enclosed
@@ -328,16 +322,6 @@ def _slab_extent(d0, d1, d2, m, inv_t, ok, bounds, rec):
     if not r_lo <= r_hi:
         return s_lo, s_hi
     return r_lo, r_hi
-
-
-@numba.njit(**_JIT)
-def _box_dot(d0, d1, d2, box):
-    """Enclosure of d·x for x in the axis box ``box`` (3, 2)."""
-    lo, hi = imul(d0, d0, box[0, 0], box[0, 1])
-    a, b = imul(d1, d1, box[1, 0], box[1, 1])
-    lo, hi = iadd(lo, hi, a, b)
-    a, b = imul(d2, d2, box[2, 0], box[2, 1])
-    return iadd(lo, hi, a, b)
 
 
 @numba.njit(**_JIT)
@@ -400,7 +384,7 @@ def _reduce_node(recs, children, dirs, out, hull_box, i):
                     continue
                 ok = _inverse_transpose(dirs[j], inv_t)
                 lo, hi = _slab_extent(d0, d1, d2, dirs[j], inv_t, ok, out[j], recs[j])
-                b_lo, b_hi = _box_dot(d0, d1, d2, hull_box[j])
+                b_lo, b_hi = dot_box(d0, d1, d2, hull_box[j])
                 r_lo, r_hi = iintersect(lo, hi, b_lo, b_hi)
                 if r_lo <= r_hi:
                     lo, hi = r_lo, r_hi
