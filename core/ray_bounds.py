@@ -36,6 +36,9 @@ UNIT = 2.0 ** -53
 WIDEN = 32.0 * UNIT
 #: Absolute widening: the error of a few hundred subnormal operations.
 TINY = 1e-300
+#: Relative widening of a result of at most three roundings: a quotient (within u of its
+#: exact value) and d·d (three positive terms: within γ_3 < 4u), in :func:`_own_frame`.
+SHORT_WIDEN = 4.0 * UNIT
 
 
 @numba.njit(inline="always", **_JIT)
@@ -124,11 +127,11 @@ def offset_bounds(m0, m1, m2, centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi, o0
 
 @numba.njit(inline="always", **_JIT)
 def _quotient(x_lo, x_hi, y_lo, y_hi):
-    """Bounds of [x_lo, x_hi] / [y_lo, y_hi] for 0 < y_lo <= y_hi, widened by 4u (each
-    quotient is within u of its exact value)."""
+    """Bounds of [x_lo, x_hi] / [y_lo, y_hi] for 0 < y_lo <= y_hi, widened by
+    :data:`SHORT_WIDEN` (each quotient is within u of its exact value)."""
     lo = x_lo / (y_hi if x_lo >= 0.0 else y_lo)
     hi = x_hi / (y_lo if x_hi >= 0.0 else y_hi)
-    return lo - 4.0 * UNIT * abs(lo) - TINY, hi + 4.0 * UNIT * abs(hi) + TINY
+    return lo - SHORT_WIDEN * abs(lo) - TINY, hi + SHORT_WIDEN * abs(hi) + TINY
 
 
 @numba.njit(**_JIT)
@@ -154,7 +157,7 @@ def _own_frame(c0, c1, c2, c3, c4, c5, su0, su1, su2, su3, su4, su5, sv0, sv1, s
                          o0, o1, o2)
     dd = d0 * d0 + d1 * d1 + d2 * d2          # within 3u of d·d (positive terms)
     if dd > 0.0 and math.isfinite(dd) and w_lo <= w_hi:
-        x_lo, x_hi = _quotient(w_lo, w_hi, dd * (1.0 - 4.0 * UNIT), dd * (1.0 + 4.0 * UNIT))
+        x_lo, x_hi = _quotient(w_lo, w_hi, dd * (1.0 - SHORT_WIDEN), dd * (1.0 + SHORT_WIDEN))
         t_lo = max(t_lo, x_lo)
         t_hi = min(t_hi, x_hi)
     return t_lo, t_hi
