@@ -69,8 +69,9 @@ def midpoint(lo, hi):
 
     Examples
     --------
-    >>> midpoint(1.0, 2.0), midpoint(-1e308, 1.7e308)
-    (1.5, 3.5e+307)
+    >>> big = 2.0 ** 1023                       # (big + big) / 2 would overflow
+    >>> midpoint(1.0, 2.0), midpoint(big, big) == big
+    (1.5, True)
     """
     return 0.5 * lo + 0.5 * hi
 
