@@ -27,7 +27,8 @@ form is not proven: the slabs then come from ``(X, Y, Z)`` alone, which encloses
 value. Where the normal vanishes at the centre (poles, cusps, pinch points) the directions fall
 back to an orthonormal frame around whatever tangent there is, or to the axes.
 
-The naive alternative the paper argues against, ``enclosure = "box"``, is the axis-aligned box
+The naive alternative the paper argues against, ``enclosure = "box"`` (the kinds are
+:class:`core.config.Enclosure`), is the axis-aligned box
 ``X × Y × Z``: the same slabs with the axes as normals and no mean value form.
 
 A part is described by a *record*, a float64 row of :data:`RECORD` numbers filled by
@@ -44,9 +45,24 @@ import numba
 import numpy as np
 from numba import types
 
-from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .codegen import (
+    D_U,
+    D_V,
+    INTERVAL_FLAG,
+    INTERVAL_FN,
+    INTERVAL_STRIDE,
+    LO_D_U,
+    LO_D_V,
+    LO_VALUE,
+    POINT_FN,
+    POINT_STRIDE,
+    VALUE,
+    njit_first_class,
+)
+from .config import Enclosure
 from .interval import iadd, ihull, iintersect, imul, isub
 from .rounding import MAX
+from .vectors import dot_at, midpoint
 
 # -- the part record ---------------------------------------------------------------------
 #: Offsets into a record. Each interval vector is 6 numbers: x_lo, x_hi, y_lo, y_hi, z_lo, z_hi.
@@ -102,29 +118,30 @@ def _flags(rec, undefined):
 @njit_first_class(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW, types.boolean),
             **_JIT)
 def _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, wreath):
-    u0 = 0.5 * u_lo + 0.5 * u_hi
-    v0 = 0.5 * v_lo + 0.5 * v_hi
+    u0 = midpoint(u_lo, u_hi)
+    v0 = midpoint(v_lo, v_hi)
     r0 = interval(u0, u0, v0, v0, p)
     rf = interval(u_lo, u_hi, v_lo, v_hi, p)
     # the lines of the wreath, or the whole part's derivatives in their place
     ru = interval(u_lo, u_hi, v0, v0, p) if wreath else rf
     rv = interval(u0, u0, v_lo, v_hi, p) if wreath else rf
     for j in range(3):                # interval results hold x, x_u, x_v, y, ... as bound pairs
-        b = 6 * j
-        rec[S0 + 2 * j], rec[S0 + 2 * j + 1] = r0[b], r0[b + 1]
-        rec[SU_LINE + 2 * j], rec[SU_LINE + 2 * j + 1] = ru[b + 2], ru[b + 3]
-        rec[SV_LINE + 2 * j], rec[SV_LINE + 2 * j + 1] = rv[b + 4], rv[b + 5]
-        rec[BOX + 2 * j], rec[BOX + 2 * j + 1] = rf[b], rf[b + 1]
-        rec[SU + 2 * j], rec[SU + 2 * j + 1] = rf[b + 2], rf[b + 3]
-        rec[SV + 2 * j], rec[SV + 2 * j + 1] = rf[b + 4], rf[b + 5]
+        b = INTERVAL_STRIDE * j
+        v, du, dv = b + LO_VALUE, b + LO_D_U, b + LO_D_V
+        rec[S0 + 2 * j], rec[S0 + 2 * j + 1] = r0[v], r0[v + 1]
+        rec[SU_LINE + 2 * j], rec[SU_LINE + 2 * j + 1] = ru[du], ru[du + 1]
+        rec[SV_LINE + 2 * j], rec[SV_LINE + 2 * j + 1] = rv[dv], rv[dv + 1]
+        rec[BOX + 2 * j], rec[BOX + 2 * j + 1] = rf[v], rf[v + 1]
+        rec[SU + 2 * j], rec[SU + 2 * j + 1] = rf[du], rf[du + 1]
+        rec[SV + 2 * j], rec[SV + 2 * j + 1] = rf[dv], rf[dv + 1]
     rec[DU], rec[DU + 1] = isub(u_lo, u_hi, u0, u0)
     rec[DV], rec[DV + 1] = isub(v_lo, v_hi, v0, v0)
     q = point(u0, v0, p)
     for j in range(3):
-        rec[P0 + j] = q[3 * j]
-        rec[TU + j] = q[3 * j + 1]
-        rec[TV + j] = q[3 * j + 2]
-    rec[FLAGS] = _flags(rec, rf[18] != 0.0 or r0[18] != 0.0)
+        rec[P0 + j] = q[POINT_STRIDE * j + VALUE]
+        rec[TU + j] = q[POINT_STRIDE * j + D_U]
+        rec[TV + j] = q[POINT_STRIDE * j + D_V]
+    rec[FLAGS] = _flags(rec, rf[INTERVAL_FLAG] != 0.0 or r0[INTERVAL_FLAG] != 0.0)
 
 
 @njit_first_class(types.void(POINT_FN, INTERVAL_FN, _F8, _F8, _F8, _F8, _ROW, _ROW), **_JIT)
@@ -150,16 +167,6 @@ def part_record_plain(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec):
     _record(point, interval, u_lo, u_hi, v_lo, v_hi, p, rec, False)
 
 
-@numba.njit(types.UniTuple(_F8, 2)(_F8, _F8, _F8, _ROW, types.int64), inline="always", **_JIT)
-def _dot(m0, m1, m2, rec, at):
-    """Enclosure of m·I for the exact vector m and the interval vector at ``rec[at:at+6]``."""
-    lo, hi = imul(m0, m0, rec[at], rec[at + 1])
-    a, b = imul(m1, m1, rec[at + 2], rec[at + 3])
-    lo, hi = iadd(lo, hi, a, b)
-    a, b = imul(m2, m2, rec[at + 4], rec[at + 5])
-    return iadd(lo, hi, a, b)
-
-
 @numba.njit(types.UniTuple(_F8, 2)(_F8, _F8, _F8, _ROW, types.boolean), **_JIT)
 def extent(m0, m1, m2, rec, mean_value):
     """Rigorous bounds of m·s(u, v) over the part of ``rec``, for the direction m.
@@ -173,23 +180,23 @@ def extent(m0, m1, m2, rec, mean_value):
     The part [0, 1]×[0, 1] of the plane z = 0 has the slab [0, 0] along the z-axis.
     """
     flags = int(rec[FLAGS])
-    lo, hi = _dot(m0, m1, m2, rec, BOX)
+    lo, hi = dot_at(m0, m1, m2, rec, BOX)
     if flags & FLAG_EMPTY:
         return math.nan, math.nan
     if not mean_value or flags & FLAG_UNDEFINED:
         return lo, hi
-    c_lo, c_hi = _dot(m0, m1, m2, rec, S0)
+    c_lo, c_hi = dot_at(m0, m1, m2, rec, S0)
     # along the u-line first, then across (Fig. 4)
-    a_lo, a_hi = _dot(m0, m1, m2, rec, SU_LINE)
+    a_lo, a_hi = dot_at(m0, m1, m2, rec, SU_LINE)
     a_lo, a_hi = imul(rec[DU], rec[DU + 1], a_lo, a_hi)
-    b_lo, b_hi = _dot(m0, m1, m2, rec, SV)
+    b_lo, b_hi = dot_at(m0, m1, m2, rec, SV)
     b_lo, b_hi = imul(rec[DV], rec[DV + 1], b_lo, b_hi)
     a_lo, a_hi = iadd(a_lo, a_hi, b_lo, b_hi)
     w1_lo, w1_hi = iadd(c_lo, c_hi, a_lo, a_hi)
     # along the v-line first
-    a_lo, a_hi = _dot(m0, m1, m2, rec, SV_LINE)
+    a_lo, a_hi = dot_at(m0, m1, m2, rec, SV_LINE)
     a_lo, a_hi = imul(rec[DV], rec[DV + 1], a_lo, a_hi)
-    b_lo, b_hi = _dot(m0, m1, m2, rec, SU)
+    b_lo, b_hi = dot_at(m0, m1, m2, rec, SU)
     b_lo, b_hi = imul(rec[DU], rec[DU + 1], b_lo, b_hi)
     a_lo, a_hi = iadd(a_lo, a_hi, b_lo, b_hi)
     w2_lo, w2_hi = iadd(c_lo, c_hi, a_lo, a_hi)
@@ -455,7 +462,8 @@ class PartEnclosure:
         return parallelepiped_frame(self.directions, self.slabs)
 
 
-def enclose_part(kernels, u, v, params=(), enclosure: str = "parallelepiped") -> PartEnclosure:
+def enclose_part(kernels, u, v, params=(), enclosure: str = Enclosure.PARALLELEPIPED
+                 ) -> PartEnclosure:
     """The enclosure of the part ``u × v`` of a surface (Sect. 2).
 
     Parameters
@@ -465,7 +473,8 @@ def enclose_part(kernels, u, v, params=(), enclosure: str = "parallelepiped") ->
     u, v : (lo, hi)
         The part's parameter intervals.
     params : parameter values in kernel order.
-    enclosure : ``"parallelepiped"`` or ``"box"``.
+    enclosure : the name of an :class:`core.config.Enclosure` (``"parallelepiped"``,
+        ``"box"``).
 
     Examples
     --------
@@ -475,8 +484,7 @@ def enclose_part(kernels, u, v, params=(), enclosure: str = "parallelepiped") ->
     >>> e.volume < e.box_volume
     True
     """
-    if enclosure not in ("parallelepiped", "box"):
-        raise ValueError(f"enclosure must be 'parallelepiped' or 'box', got {enclosure!r}")
+    kind = Enclosure.of(enclosure)
     u = (float(u[0]), float(u[1]))
     v = (float(v[0]), float(v[1]))
     if not (u[0] <= u[1] and v[0] <= v[1]):
@@ -486,7 +494,7 @@ def enclose_part(kernels, u, v, params=(), enclosure: str = "parallelepiped") ->
         p = np.zeros(1)
     rec = np.empty(RECORD)
     part_record(kernels.point, kernels.interval, u[0], u[1], v[0], v[1], p, rec)
-    oriented = enclosure == "parallelepiped"
+    oriented = kind.oriented
     m = np.empty((3, 3))
     degenerate = directions(rec, oriented, m)
     b = np.empty((3, 2))

@@ -38,10 +38,21 @@ from numba import prange, types
 
 from . import enclosure as enc
 from . import reference as ref
-from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
+from .codegen import (
+    INTERVAL_FLAG,
+    INTERVAL_FN,
+    INTERVAL_X,
+    INTERVAL_Y,
+    INTERVAL_Z,
+    LO_D_U,
+    LO_D_V,
+    POINT_FN,
+    njit_first_class,
+)
 from .config import NEWTON_MARGIN, ReferenceOptions
 from .ray_bounds import TINY, leaf_entry, ray_entry, regular, regular_bounds
 from .tree import LEAF, NODE, TreeRecords, newton_region
+from .vectors import midpoint, quarter, widened
 
 # the certified search of one ray (for _settle), its output row and heap row widths
 _certified_ray = ref._trace_ray
@@ -437,10 +448,12 @@ def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
     arithmetic throughout; False where a formula is not proven differentiable on the part.
     """
     r = interval(u_lo, u_hi, v_lo, v_hi, p)
-    if r[18] != 0.0:
+    if r[INTERVAL_FLAG] != 0.0:
         return False
-    return regular_bounds(r[2], r[3], r[8], r[9], r[14], r[15], r[4], r[5], r[10], r[11],
-                          r[16], r[17], d0, d1, d2)
+    xu, yu, zu = INTERVAL_X + LO_D_U, INTERVAL_Y + LO_D_U, INTERVAL_Z + LO_D_U
+    xv, yv, zv = INTERVAL_X + LO_D_V, INTERVAL_Y + LO_D_V, INTERVAL_Z + LO_D_V
+    return regular_bounds(r[xu], r[xu + 1], r[yu], r[yu + 1], r[zu], r[zu + 1],
+                          r[xv], r[xv + 1], r[yv], r[yv + 1], r[zv], r[zv + 1], d0, d1, d2)
 
 
 @numba.njit(inline="always", **_HOT)
@@ -463,17 +476,14 @@ def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, s_u, s_v, fr
     returns the new top. Rows of ``sub``: a_lo, a_hi, c_lo, c_hi, depth, lower bound of t.
     Nothing is pushed when the stack is full or the box cannot be halved: the box is then
     left unsettled (``counts[UNSETTLED]``)."""
-    am = 0.5 * a_lo + 0.5 * a_hi
-    cm = 0.5 * c_lo + 0.5 * c_hi
+    am = midpoint(a_lo, a_hi)
+    cm = midpoint(c_lo, c_hi)
     if top + 4 > sub.shape[0] or not (a_lo < am < a_hi and c_lo < cm < c_hi):
         _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi)
         return top
     start = top
     for q in range(4):
-        q_lo = a_lo if q % 2 == 0 else am
-        q_hi = am if q % 2 == 0 else a_hi
-        r_lo = c_lo if q < 2 else cm
-        r_hi = cm if q < 2 else c_hi
+        q_lo, q_hi, r_lo, r_hi = quarter(a_lo, a_hi, c_lo, c_hi, am, cm, q)
         t = ray_entry(centre, s_u, s_v, u0, v0, q_lo, q_hi, r_lo, r_hi, ray.o0, ray.o1,
                       ray.o2, ray.d0, ray.d1, ray.d2, ray.tmin, tmax, frame)
         if t == math.inf:
@@ -545,10 +555,8 @@ def _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, centre, s_u, s_v, frame
             continue
         u, v, t = _start(s0, rec[enc.TU:enc.TU + 3], rec[enc.TV:enc.TV + 3], a_c, c_c, ray)
         # as in a leaf, Newton may leave the sub-part by MARGIN (within the surface's domain)
-        hu = MARGIN * (a_hi - a_lo)
-        hv = MARGIN * (c_hi - c_lo)
-        e_lo, e_hi = max(root[0], a_lo - hu), min(root[1], a_hi + hu)
-        f_lo, f_hi = max(root[2], c_lo - hv), min(root[3], c_hi + hv)
+        e_lo, e_hi, f_lo, f_hi = widened(a_lo, a_hi, c_lo, c_hi, MARGIN, root[0], root[1],
+                                         root[2], root[3])
         if not (e_lo <= u <= e_hi and f_lo <= v <= f_hi):
             # the parallelogram is met outside (a grazing ray): start at the centre, at the
             # ray's point nearest to it

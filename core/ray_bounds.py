@@ -36,6 +36,9 @@ UNIT = 2.0 ** -53
 WIDEN = 32.0 * UNIT
 #: Absolute widening: the error of a few hundred subnormal operations.
 TINY = 1e-300
+#: Relative widening of a result of at most three roundings: a quotient (within u of its
+#: exact value) and d·d (three positive terms: within γ_3 < 4u), in :func:`_own_frame`.
+SHORT_WIDEN = 4.0 * UNIT
 
 
 @numba.njit(inline="always", **_JIT)
@@ -61,13 +64,14 @@ def _lo_hi(m, a_lo, a_hi):
 
 
 @numba.njit(inline="always", **_JIT)
-def dot_bounds(m0, m1, m2, a):
+def dot_terms(m0, m1, m2, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi):
     """Float bounds (lo, hi) of m·A for the exact vector m and the interval vector
-    ``a[0:6]`` = (x_lo, x_hi, y_lo, y_hi, z_lo, z_hi), and the magnitude T of its terms —
-    unwidened: the caller widens the whole expression once."""
-    l0, h0, t0 = _lo_hi(m0, a[0], a[1])
-    l1, h1, t1 = _lo_hi(m1, a[2], a[3])
-    l2, h2, t2 = _lo_hi(m2, a[4], a[5])
+    A = [x_lo, x_hi] × [y_lo, y_hi] × [z_lo, z_hi], and the magnitude T of its terms —
+    unwidened: the caller widens the whole expression once. The per-ray counterpart of the
+    outward-rounded :func:`core.vectors.dot` (the terms of Eq. 2.7 along m)."""
+    l0, h0, t0 = _lo_hi(m0, x_lo, x_hi)
+    l1, h1, t1 = _lo_hi(m1, y_lo, y_hi)
+    l2, h2, t2 = _lo_hi(m2, z_lo, z_hi)
     return l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
 
 
@@ -91,18 +95,9 @@ def _offset(m0, m1, m2, c0, c1, c2, c3, c4, c5, su0, su1, su2, su3, su4, su5, sv
     du_hi = a_hi - u0
     dv_lo = c_lo - v0
     dv_hi = c_hi - v0
-    l0, h0, t0 = _lo_hi(m0, c0, c1)
-    l1, h1, t1 = _lo_hi(m1, c2, c3)
-    l2, h2, t2 = _lo_hi(m2, c4, c5)
-    c_lo_, c_hi_, tc = l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
-    l0, h0, t0 = _lo_hi(m0, su0, su1)
-    l1, h1, t1 = _lo_hi(m1, su2, su3)
-    l2, h2, t2 = _lo_hi(m2, su4, su5)
-    u_lo_, u_hi_, tu = l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
-    l0, h0, t0 = _lo_hi(m0, sv0, sv1)
-    l1, h1, t1 = _lo_hi(m1, sv2, sv3)
-    l2, h2, t2 = _lo_hi(m2, sv4, sv5)
-    v_lo_, v_hi_, tv = l0 + l1 + l2, h0 + h1 + h2, t0 + t1 + t2
+    c_lo_, c_hi_, tc = dot_terms(m0, m1, m2, c0, c1, c2, c3, c4, c5)
+    u_lo_, u_hi_, tu = dot_terms(m0, m1, m2, su0, su1, su2, su3, su4, su5)
+    v_lo_, v_hi_, tv = dot_terms(m0, m1, m2, sv0, sv1, sv2, sv3, sv4, sv5)
     x_lo, x_hi, tx = _scaled(du_lo, du_hi, u_lo_, u_hi_)
     y_lo, y_hi, ty = _scaled(dv_lo, dv_hi, v_lo_, v_hi_)
     mo = m0 * o0 + m1 * o1 + m2 * o2
@@ -132,11 +127,11 @@ def offset_bounds(m0, m1, m2, centre, su, sv, u0, v0, a_lo, a_hi, c_lo, c_hi, o0
 
 @numba.njit(inline="always", **_JIT)
 def _quotient(x_lo, x_hi, y_lo, y_hi):
-    """Bounds of [x_lo, x_hi] / [y_lo, y_hi] for 0 < y_lo <= y_hi, widened by 4u (each
-    quotient is within u of its exact value)."""
+    """Bounds of [x_lo, x_hi] / [y_lo, y_hi] for 0 < y_lo <= y_hi, widened by
+    :data:`SHORT_WIDEN` (each quotient is within u of its exact value)."""
     lo = x_lo / (y_hi if x_lo >= 0.0 else y_lo)
     hi = x_hi / (y_lo if x_hi >= 0.0 else y_hi)
-    return lo - 4.0 * UNIT * abs(lo) - TINY, hi + 4.0 * UNIT * abs(hi) + TINY
+    return lo - SHORT_WIDEN * abs(lo) - TINY, hi + SHORT_WIDEN * abs(hi) + TINY
 
 
 @numba.njit(**_JIT)
@@ -162,7 +157,7 @@ def _own_frame(c0, c1, c2, c3, c4, c5, su0, su1, su2, su3, su4, su5, sv0, sv1, s
                          o0, o1, o2)
     dd = d0 * d0 + d1 * d1 + d2 * d2          # within 3u of d·d (positive terms)
     if dd > 0.0 and math.isfinite(dd) and w_lo <= w_hi:
-        x_lo, x_hi = _quotient(w_lo, w_hi, dd * (1.0 - 4.0 * UNIT), dd * (1.0 + 4.0 * UNIT))
+        x_lo, x_hi = _quotient(w_lo, w_hi, dd * (1.0 - SHORT_WIDEN), dd * (1.0 + SHORT_WIDEN))
         t_lo = max(t_lo, x_lo)
         t_hi = min(t_hi, x_hi)
     return t_lo, t_hi
@@ -235,11 +230,9 @@ def regular(su, sv, d0, d1, d2):
 @numba.njit(inline="always", **_JIT)
 def _dot6(m0, m1, m2, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi):
     """Widened bounds of m·A, A = [x]×[y]×[z] (3 terms of 2 factors)."""
-    l0, h0, t0 = _lo_hi(m0, x_lo, x_hi)
-    l1, h1, t1 = _lo_hi(m1, y_lo, y_hi)
-    l2, h2, t2 = _lo_hi(m2, z_lo, z_hi)
-    e = WIDEN * (t0 + t1 + t2) + TINY
-    return l0 + l1 + l2 - e, h0 + h1 + h2 + e
+    lo, hi, t = dot_terms(m0, m1, m2, x_lo, x_hi, y_lo, y_hi, z_lo, z_hi)
+    e = WIDEN * t + TINY
+    return lo - e, hi + e
 
 
 @numba.njit(**_JIT)
