@@ -149,7 +149,9 @@ class Rays(NamedTuple):
 
 class Results(NamedTuple):
     """Per ray: ``hits`` (n, :data:`HIT_FIELDS`), ``counts`` (n, :data:`COUNT_FIELDS`) and
-    ``loose`` (n, 4), the hull of its unsettled parts (:func:`_settle`)."""
+    ``loose`` (n, 4), the hull of its unsettled parts (:func:`_settle`), written only for
+    the rays that left some (``counts[:, UNSETTLED] > 0``): the others' rows are never
+    read, and their pages never touched."""
 
     hits: np.ndarray
     counts: np.ndarray
@@ -878,7 +880,7 @@ def _enter_shifted(shifted, j, d0, d1, d2):
     return t0, t1
 
 
-@numba.njit(**_HOT)
+@numba.njit(inline="always", **_HOT)
 def trace_listed(kernels, tree, ray, settings, scratch, n):
     """:func:`trace_one` for a ray of a tile: instead of the tree, the tile's leaves
     ``scratch.leaves[:n]`` (:func:`_tile_leaves`, ordered by a lower bound
@@ -1004,8 +1006,8 @@ _TRACE_SIG = types.void(POINT_FN, INTERVAL_FN, types.float64[::1], _RECORDS_T, _
 def _trace_tile(kernels, tree, rays, settings, order, r0, r1, results, scratch):
     """Rays ``order[r0:r1]``: one walk of the tree for them all where they form a tile
     (:func:`_tile`, :func:`_tile_leaves`), else each ray's own traversal; to ``results``
-    their hits, counts and loose hulls (the hull of each ray's unsettled parts, empty as
-    ``(inf, -inf, inf, -inf)``)."""
+    their hits, counts and, for the rays that left parts unsettled, the hull of those parts.
+    A tile whose walk found no leaf is all misses (:func:`_tile_misses`)."""
     origins, directions = rays.origins, rays.directions
     best, cnt = scratch.best, scratch.counts
     first = order[r0]
@@ -1021,6 +1023,9 @@ def _trace_tile(kernels, tree, rays, settings, order, r0, r1, results, scratch):
                                           scratch.stack, scratch.leaves, scratch.entry)
             _tile_slabs(tree.nodes, scratch.leaves, listed, o0, o1, o2, settings.pad,
                         scratch.shifted)
+    if listed == 0:
+        _tile_misses(order, r0, r1, walked, results)
+        return
     for q in range(r0, r1):
         r = order[q]
         for f in range(COUNT_FIELDS):
@@ -1030,9 +1035,7 @@ def _trace_tile(kernels, tree, rays, settings, order, r0, r1, results, scratch):
         ray = Ray(origins[r, 0], origins[r, 1], origins[r, 2], directions[r, 0],
                   directions[r, 1], directions[r, 2], rays.tmin[r], rays.tmax[r])
         if listed >= 0:
-            # the tile's shared walk: its root test for every ray, the rest shared
-            share = walked - 1
-            cnt[NODES] = 1 + share // (r1 - r0) + (1 if q - r0 < share % (r1 - r0) else 0)
+            cnt[NODES] = _shared_nodes(walked, r1 - r0, q - r0)
             trace_listed(kernels, tree, ray, settings, scratch, listed)
         else:
             trace_one(kernels, tree, ray, settings, scratch)
@@ -1041,8 +1044,33 @@ def _trace_tile(kernels, tree, rays, settings, order, r0, r1, results, scratch):
             results.hits[r, f] = best[f] if best[T] < math.inf else math.nan
         for f in range(COUNT_FIELDS):
             results.counts[r, f] = cnt[f]
-        for f in range(4):
-            results.loose[r, f] = best[LOOSE + f]
+        if cnt[UNSETTLED] > 0:
+            for f in range(4):
+                results.loose[r, f] = best[LOOSE + f]
+
+
+@numba.njit(inline="always", **_HOT)
+def _shared_nodes(walked, m, k):
+    """The nodes counted to ray k of a tile of m rays whose shared walk tested ``walked``:
+    its root test for every ray, the rest shared out."""
+    share = walked - 1
+    return 1 + share // m + (1 if k < share % m else 0)
+
+
+@numba.njit(**_HOT)
+def _tile_misses(order, r0, r1, walked, results):
+    """The results of tile ``order[r0:r1]`` whose shared walk found no leaf: every ray a
+    miss, settled, with its share of the walk's nodes (what :func:`trace_listed` gives
+    each of them, without a call per ray)."""
+    hits, counts = results.hits, results.counts
+    for q in range(r0, r1):
+        r = order[q]
+        hits[r, 0] = math.inf
+        for f in range(1, HIT_FIELDS):
+            hits[r, f] = math.nan
+        for f in range(COUNT_FIELDS):
+            counts[r, f] = 0
+        counts[r, NODES] = _shared_nodes(walked, r1 - r0, q - r0)
 
 
 #: Tiles per parallel work item (its scratch arrays are allocated once).
@@ -1100,6 +1128,14 @@ def tiles_of(origins, directions, tiles: bool = True):
     return np.arange(n, dtype=np.int64), np.append(np.arange(0, n, CHUNK), n).astype(np.int64)
 
 
+def _ray_array(a, shape):
+    """``a`` broadcast to ``shape`` as the kernel takes it (C-contiguous, writable, float64):
+    ``a`` itself where it already is that, else a copy (the kernel only reads it)."""
+    if a.shape == shape and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(np.broadcast_to(a, shape), order="C")
+
+
 def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=None,
           any_hit: bool = False):
     """Intersect rays with one surface's tree.
@@ -1135,8 +1171,8 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
     options = options or TraceOptions()
     o = np.atleast_2d(np.asarray(origins, dtype=np.float64))
     d = np.atleast_2d(np.asarray(directions, dtype=np.float64))
-    o, d = np.broadcast_arrays(o, d)
-    o, d = np.array(o, order="C"), np.array(d, order="C")    # writable copies
+    shape = np.broadcast_shapes(o.shape, d.shape)
+    o, d = _ray_array(o, shape), _ray_array(d, shape)
     n = len(d)
     lo = np.empty(n)
     lo[:] = tmin

@@ -19,7 +19,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from paratrace.core.camera import primary_rays
 from paratrace.core.config import TraceOptions
-from paratrace.core.intersect import CHUNK, Ray, _enter, _tile, _tile_leaves, tiles_of, trace
+from paratrace.core.intersect import (
+    CHUNK,
+    STACK,
+    TILE_BUDGET,
+    TILE_LEAVES,
+    Ray,
+    _enter,
+    _tile,
+    _tile_leaves,
+    tiles_of,
+    trace,
+)
 from paratrace.core.render import prepare
 from paratrace.core.scene import load_scene, load_surface
 from paratrace.core.tree import build_tree
@@ -162,3 +173,63 @@ def test_tiles_of_orders_every_ray_once_in_tiles_of_at_most_a_chunk(n, seed, spr
     assert starts[0] == 0 and starts[-1] == n
     assert np.all(np.diff(starts) >= 1 if n else True)
     assert np.all(np.diff(starts) <= CHUNK)
+
+
+def test_a_tile_that_lists_no_leaf_writes_each_ray_a_settled_miss_and_shares_its_walk():
+    """Primary rays of an image whose tiles partly miss the whole surface: a tile whose
+    shared walk lists no leaf gives each of its rays t = inf, NaN in every other hit field,
+    no Newton step, retry or unsettled part, and nodes that add up to the walk's own count;
+    every miss of the image is one the ray-by-ray traversal also gives."""
+    prep = prepare(load_scene("torus"))
+    tree, kern = prep.trees[0], prep.kernels[0]
+    o, d = primary_rays(prep.camera, 96, 72)
+    d = d.reshape(-1, 3)
+    origins = np.broadcast_to(o, d.shape).copy()
+    hits, counts = trace(tree, kern, o, d)
+    alone, _ = trace(tree, kern, o, d, options=replace(prep.trace_options, tiles=False))
+    order, starts = tiles_of(origins, d)
+    d_lo, d_hi = np.empty(3), np.empty(3)
+    stack, leaves = np.empty(STACK, np.int64), np.empty(TILE_LEAVES, np.int64)
+    entry = np.empty(TILE_LEAVES)
+    lo, hi = np.zeros(len(d)), np.full(len(d), math.inf)
+    empty = 0
+    for k in range(len(starts) - 1):
+        rows = order[starts[k]:starts[k + 1]]
+        ok, t_lo, t_hi = _tile(origins, d, lo, hi, order, starts[k], starts[k + 1], d_lo, d_hi)
+        n, walked = _tile_leaves(tree.records.nodes, *o, d_lo, d_hi, t_lo, t_hi, PAD,
+                                 TILE_BUDGET * len(rows), stack, leaves, entry)
+        if not (ok and n == 0):
+            continue
+        empty += 1
+        assert np.all(hits[rows, 0] == math.inf) and np.all(np.isnan(hits[rows, 1:]))
+        assert np.all(counts[rows][:, [0, 2, 3, 4]] == 0)
+        assert np.all(counts[rows, 1] >= 1) and counts[rows, 1].sum() == walked + len(rows) - 1
+    assert empty > 10
+    assert np.array_equal(np.isinf(hits[:, 0]), np.isinf(alone[:, 0]))
+
+
+def test_trace_takes_rays_in_any_layout_and_leaves_them_as_they_were():
+    """Rays as C arrays (traced in place, not copied), as Fortran-ordered, read-only,
+    float32 or strided arrays, as lists, and one origin for all: the same answers bit for
+    bit, and the caller's arrays unchanged."""
+    prep = prepare(load_scene("torus"))
+    tree, kern = prep.trees[0], prep.kernels[0]
+    o, d = primary_rays(prep.camera, 24, 18)
+    d = d.reshape(-1, 3)
+    origins = np.broadcast_to(o, d.shape).copy()
+    hits, counts = trace(tree, kern, origins, d)
+    assert np.isfinite(hits[:, 0]).sum() > 50
+    kept = origins.copy(), d.copy()
+    frozen = d.copy()
+    frozen.flags.writeable = False
+    wide = np.zeros((len(d), 6))
+    wide[:, ::2] = d
+    for oo, dd in [(origins, d), (o, d), (o[None], d), (np.asfortranarray(origins), d),
+                   (origins, frozen), (origins, wide[:, ::2]), (o.tolist(), d.tolist())]:
+        h, c = trace(tree, kern, oo, dd)
+        assert np.array_equal(h, hits, equal_nan=True) and np.array_equal(c, counts)
+    assert np.array_equal(origins, kept[0]) and np.array_equal(d, kept[1])
+    f32 = d.astype(np.float32)
+    h, _ = trace(tree, kern, o, f32)
+    again, _ = trace(tree, kern, o, f32.astype(np.float64))
+    assert np.array_equal(h, again, equal_nan=True)
