@@ -204,13 +204,33 @@ def nearest(prep: Prepared, o, d, tmin=0.0, tmax=np.inf):
     return t, uv, nrm, idx, total
 
 
+def add_per_pixel(per_pixel, pixel, counts):
+    """``np.add.at(per_pixel, pixel, counts)``: each ray's counters added to its pixel's.
+    Where no pixel repeats (``pixel`` strictly increasing: one sample per pixel) a plain
+    indexed addition gives the same integers at a fraction of ``np.add.at``'s cost (about
+    100 ns per ray).
+
+    Examples
+    --------
+    >>> acc = np.zeros((3, 2), np.int64)
+    >>> add_per_pixel(acc, np.array([0, 2]), np.array([[1, 2], [3, 4]]))
+    >>> add_per_pixel(acc, np.array([1, 1]), np.array([[5, 6], [7, 8]]))
+    >>> acc.tolist()
+    [[1, 2], [12, 14], [3, 4]]
+    """
+    if len(pixel) < 2 or bool(np.all(pixel[1:] > pixel[:-1])):
+        per_pixel[pixel] += counts
+    else:
+        np.add.at(per_pixel, pixel, counts)
+
+
 def _nearest(prep: Prepared, o, d, tmin, tmax, pixel, per_pixel, counter, kind):
     """:func:`nearest`, with the counters added per pixel and in total; returns (t, uv, n,
     surface index, Newton iterations per ray)."""
     counter.kinds[kind] += len(d)
     start = time.perf_counter()
     t, uv, nrm, idx, counts = nearest(prep, o, d, tmin, tmax)
-    np.add.at(per_pixel, pixel, counts)
+    add_per_pixel(per_pixel, pixel, counts)
     counter.totals += counts.sum(axis=0)
     counter.unsettled_rays += int(np.count_nonzero(counts[:, UNSETTLED]))
     counter.trace_seconds += time.perf_counter() - start
@@ -232,7 +252,7 @@ def _occluded(prep: Prepared, o, d, tmax, pixel, per_pixel, counter):
         hits, counts = trace(tree, kern, so, sd, tmin, tmax[todo], prep.trace_options,
                              any_hit=True)
         blocked[np.flatnonzero(todo)[hits[:, 0] < np.inf]] = True
-        np.add.at(per_pixel, pixel[todo], counts)
+        add_per_pixel(per_pixel, pixel[todo], counts)
         counter.totals += counts.sum(axis=0)
     counter.trace_seconds += time.perf_counter() - start
     return blocked

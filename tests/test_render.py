@@ -8,7 +8,7 @@ import pytest
 from paratrace.app.cli import main
 from paratrace.app.images import read_exr
 from paratrace.core.camera import frame, primary_rays, sample_offsets
-from paratrace.core.render import prepare, render
+from paratrace.core.render import add_per_pixel, prepare, render
 from paratrace.core.scene import Camera, Light, PlacedSurface, Scene, load_scene, load_surface
 
 SMALL = (64, 48)
@@ -180,3 +180,23 @@ def test_bad_scene_file_gives_one_line_and_status_2(tmp_path, capsys):
     bad.write_text('[[light]]\nposition = [0, 0, 1]\n')
     assert main(["render", str(bad), "--quiet"]) == 2
     assert "at least one [[surface]]" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_per_pixel_counters_add_up_as_np_add_at_does(seed):
+    """Rays' counters added to their pixels: one sample per pixel, several (pixels
+    repeated), a subset (the shadow rays still to trace), unsorted and empty: the very
+    integers of ``np.add.at``."""
+    rng = np.random.default_rng(seed)
+    n = 500
+    samples = 1 + seed % 3
+    pixel = np.repeat(np.arange(n), samples)
+    cases = [pixel, pixel[rng.random(len(pixel)) < 0.5], rng.permutation(pixel),
+             pixel[:1], pixel[:0]]
+    for px in cases:
+        counts = rng.integers(0, 1000, (len(px), 5))
+        want = rng.integers(0, 10, (n, 5))
+        got = want.copy()
+        np.add.at(want, px, counts)
+        add_per_pixel(got, px, counts)
+        assert np.array_equal(got, want)
