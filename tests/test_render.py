@@ -8,7 +8,7 @@ import pytest
 from paratrace.app.cli import main
 from paratrace.app.images import read_exr
 from paratrace.core.camera import frame, primary_rays, sample_offsets
-from paratrace.core.render import prepare, render
+from paratrace.core.render import add_per_pixel, prepare, render
 from paratrace.core.scene import Camera, Light, PlacedSurface, Scene, load_scene, load_surface
 
 SMALL = (64, 48)
@@ -207,3 +207,23 @@ def test_primary_rays_are_the_documented_formula_bit_for_bit(size, samples):
         assert np.array_equal(o, position)
         assert got.shape == (height, width, samples, 3)
         assert np.array_equal(got, d)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_per_pixel_counters_add_up_as_np_add_at_does(seed):
+    """Rays' counters added to their pixels: one sample per pixel, several (pixels
+    repeated), a subset (the shadow rays still to trace), unsorted and empty: the very
+    integers of ``np.add.at``."""
+    rng = np.random.default_rng(seed)
+    n = 500
+    samples = 1 + seed % 3
+    pixel = np.repeat(np.arange(n), samples)
+    cases = [pixel, pixel[rng.random(len(pixel)) < 0.5], rng.permutation(pixel),
+             pixel[:1], pixel[:0]]
+    for px in cases:
+        counts = rng.integers(0, 1000, (len(px), 5))
+        want = rng.integers(0, 10, (n, 5))
+        got = want.copy()
+        np.add.at(want, px, counts)
+        add_per_pixel(got, px, counts)
+        assert np.array_equal(got, want)
