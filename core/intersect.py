@@ -37,6 +37,7 @@ import numpy as np
 from numba import prange, types
 
 from . import enclosure as enc
+from . import ray_log as log_
 from . import reference as ref
 from .codegen import INTERVAL_FN, POINT_FN, njit_first_class
 from .config import NEWTON_MARGIN, ReferenceOptions
@@ -158,8 +159,9 @@ class Results(NamedTuple):
 
 class Scratch(NamedTuple):
     """One chunk's work space (:func:`_scratch`): the traversal stack (node, t range), the
-    retry stack, a part record, the current ray's trial and best hit and its counters, and
-    a tile's leaves with their entry bounds, shifted slabs and direction box."""
+    retry stack, a part record, the current ray's trial and best hit and its counters, a
+    tile's leaves with their entry bounds, shifted slabs and direction box, and the event
+    log (:mod:`core.ray_log`; no rows: off)."""
 
     stack: np.ndarray           # (STACK,) int64
     tstack: np.ndarray          # (STACK, 2)
@@ -173,16 +175,22 @@ class Scratch(NamedTuple):
     shifted: np.ndarray         # (TILE_LEAVES, 15)
     d_lo: np.ndarray            # (3,)
     d_hi: np.ndarray            # (3,)
+    log: log_.Log               # (rows, core.ray_log.FIELDS) and its count
 
 
 @numba.njit(**_JIT)
-def _scratch(stack_size):
-    """A chunk's :class:`Scratch`, its traversal stack ``stack_size`` deep."""
+def _scratch(stack_size, log=None):
+    """A chunk's :class:`Scratch`, its traversal stack ``stack_size`` deep, logging to
+    ``log`` (a :class:`core.ray_log.Log`; none: no log)."""
+    if log is None:
+        events = log_.new_log(0)
+    else:
+        events = log
     return Scratch(np.empty(stack_size, np.int64), np.empty((stack_size, 2)),
                    np.empty((RETRY_STACK, 6)), np.empty(enc.RECORD), np.empty(HIT_FIELDS),
                    np.empty(BEST_FIELDS), np.zeros(COUNT_FIELDS, np.int64),
                    np.empty(TILE_LEAVES, np.int64), np.empty(TILE_LEAVES),
-                   np.empty((TILE_LEAVES, 15)), np.empty(3), np.empty(3))
+                   np.empty((TILE_LEAVES, 15)), np.empty(3), np.empty(3), events)
 
 
 @numba.njit(inline="always", **_HOT)
@@ -287,11 +295,12 @@ def _finite9(q):
 
 
 @numba.njit(**_HOT)
-def _newton(point, p, ray, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter, tol, out,
-            patient=False):
+def _newton(point, p, ray, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter, tol, out, patient,
+            log):
     """Newton on F = s(u,v) - o - t d for the ray o + t d, clamped to the part
     [u_lo, u_hi]×[v_lo, v_hi], from (u, v, t). Returns (converged, steps);
-    ``out`` gets (t, u, v, n) of the last evaluated point (n = s_u × s_v).
+    ``out`` gets (t, u, v, n) of the last evaluated point (n = s_u × s_v); each iterate
+    and the end go to ``log`` (:mod:`core.ray_log`).
 
     Converged: ``max |F| <= tol[0] tol[1] + 8 eps (|s| + |o| + |t d|)`` with tol = (relative
     tolerance, size): relative to the surface's size, plus the rounding floor of F itself
@@ -332,6 +341,7 @@ def _newton(point, p, ray, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter, tol, out,
         res = max(abs(f0), abs(f1), abs(f2))
         if not (math.isfinite(f0) and math.isfinite(f1) and math.isfinite(f2)):
             res = math.inf          # max() drops a NaN: an undefined point is no root
+        log_.event(log, log_.ITERATE, -1, u, v, t, res)
         floor = RESIDUAL_FLOOR * (size + max(abs(o0), abs(o1), abs(o2))
                                             + abs(t) * max(abs(d0), abs(d1), abs(d2)))
         done = res <= tol[0] * tol[1] + floor and math.isfinite(res)
@@ -365,6 +375,7 @@ def _newton(point, p, ray, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter, tol, out,
         steps += 1
     out[T], out[U], out[V] = t, u, v
     _put_normal(q, out, NX)
+    log_.event5(log, log_.NEWTON_END, -1, 1.0 if converged else 0.0, steps, u, v, t)
     return converged, steps
 
 
@@ -444,9 +455,12 @@ def _unique(interval, p, u_lo, u_hi, v_lo, v_hi, d0, d1, d2):
 
 
 @numba.njit(inline="always", **_HOT)
-def _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi):
+def _unsettle(scratch, why, a_lo, a_hi, c_lo, c_hi):
     """Count the part [a_lo,a_hi]×[c_lo,c_hi] of a ray as unsettled (a root nearer than the
-    ray's result is not ruled out there) and add it to the ray's hull ``best[LOOSE:]``."""
+    ray's result is not ruled out there) and add it to the ray's hull ``best[LOOSE:]``;
+    ``why`` is a reason of :mod:`core.ray_log` (logged)."""
+    counts, best = scratch.counts, scratch.best
+    log_.event5(scratch.log, log_.UNSETTLED, -1, a_lo, a_hi, c_lo, c_hi, why)
     counts[UNSETTLED] += 1
     best[LOOSE] = min(best[LOOSE], a_lo)
     best[LOOSE + 1] = max(best[LOOSE + 1], a_hi)
@@ -455,18 +469,19 @@ def _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi):
 
 
 @numba.njit(inline="always", **_HOT)
-def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, s_u, s_v, frame, u0, v0,
-                   ray, tmax, best, counts):
+def _push_quarters(scratch, top, a_lo, a_hi, c_lo, c_hi, depth, centre, s_u, s_v, frame, u0,
+                   v0, ray, tmax):
     """Push the quarters of [a_lo,a_hi]×[c_lo,c_hi] that the ray may meet before ``tmax``
     (:func:`core.ray_bounds.ray_entry` on the enclosure ``centre``, ``s_u``, ``s_v`` of a
     part around them, centred at (u0, v0)), the nearest last so that it is popped first;
     returns the new top. Rows of ``sub``: a_lo, a_hi, c_lo, c_hi, depth, lower bound of t.
-    Nothing is pushed when the stack is full or the box cannot be halved: the box is then
-    left unsettled (``counts[UNSETTLED]``)."""
+    Nothing is pushed when the stack ``scratch.sub`` is full or the box cannot be halved:
+    the box is then left unsettled (``counts[UNSETTLED]``)."""
+    sub = scratch.sub
     am = 0.5 * a_lo + 0.5 * a_hi
     cm = 0.5 * c_lo + 0.5 * c_hi
     if top + 4 > sub.shape[0] or not (a_lo < am < a_hi and c_lo < cm < c_hi):
-        _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi)
+        _unsettle(scratch, log_.NO_SPLIT, a_lo, a_hi, c_lo, c_hi)
         return top
     start = top
     for q in range(4):
@@ -477,6 +492,7 @@ def _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth, centre, s_u, s_v, fr
         t = ray_entry(centre, s_u, s_v, u0, v0, q_lo, q_hi, r_lo, r_hi, ray.o0, ray.o1,
                       ray.o2, ray.d0, ray.d1, ray.d2, ray.tmin, tmax, frame)
         if t == math.inf:
+            log_.event(scratch.log, log_.SUB_MISSED, -1, q_lo, q_hi, r_lo, r_hi)
             continue
         # insertion: keep rows start..top ordered by decreasing t
         j = top
@@ -506,23 +522,26 @@ def _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, centre, s_u, s_v, frame
     """
     point, interval, p = kernels.point, kernels.interval, kernels.p
     o0, o1, o2, d0, d1, d2, tmin = ray.o0, ray.o1, ray.o2, ray.d0, ray.d1, ray.d2, ray.tmin
-    sub, rec, trial, best, counts = (scratch.sub, scratch.rec, scratch.trial, scratch.best,
-                                     scratch.counts)
+    sub, rec, trial, best, counts, log = (scratch.sub, scratch.rec, scratch.trial,
+                                          scratch.best, scratch.counts, scratch.log)
     u0 = 0.5 * u_lo + 0.5 * u_hi
     v0 = 0.5 * v_lo + 0.5 * v_hi
     spent = counts[RETRIES]
-    top = _push_quarters(sub, 0, u_lo, u_hi, v_lo, v_hi, 1.0, centre, s_u, s_v, frame, u0,
-                         v0, ray, best_t, best, counts)
+    top = _push_quarters(scratch, 0, u_lo, u_hi, v_lo, v_hi, 1.0, centre, s_u, s_v, frame,
+                         u0, v0, ray, best_t)
     while top > 0:
         top -= 1
         a_lo, a_hi, c_lo, c_hi, depth = (sub[top, 0], sub[top, 1], sub[top, 2], sub[top, 3],
                                          sub[top, 4])
         if sub[top, 5] >= best_t:
+            log_.event5(log, log_.SUB_SKIPPED, -1, a_lo, a_hi, c_lo, c_hi, sub[top, 5])
             continue
         counts[RETRIES] += 1
         enc.part_record_plain(point, interval, a_lo, a_hi, c_lo, c_hi, p, rec)
+        log_.event_part(log, log_.SUB, a_lo, a_hi, c_lo, c_hi, rec[enc.BOX:enc.BOX + 6])
         flags = int(rec[enc.FLAGS])
         if flags & enc.FLAG_EMPTY:
+            log_.event(log, log_.VERDICT, -1, log_.EMPTY, depth, 0.0, 0.0)
             continue
         counts[NODES] += 1
         # the sub-part's enclosure (Sect. 2): S0, S_u, S_v, its interval box, and its
@@ -539,9 +558,11 @@ def _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, centre, s_u, s_v, frame
         if not (flags & enc.FLAG_UNDEFINED) and \
                 ray_entry(s0_i, su_i, sv_i, a_c, c_c, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0,
                           d1, d2, tmin, best_t, frame) == math.inf:
+            log_.event(log, log_.VERDICT, -1, log_.MISSED_FORM, depth, 0.0, 0.0)
             continue
         if ray_entry(box, _ZERO, _ZERO, a_c, c_c, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0, d1,
                      d2, tmin, best_t, _AXES) == math.inf:
+            log_.event(log, log_.VERDICT, -1, log_.MISSED_BOX, depth, 0.0, 0.0)
             continue
         u, v, t = _start(s0, rec[enc.TU:enc.TU + 3], rec[enc.TV:enc.TV + 3], a_c, c_c, ray)
         # as in a leaf, Newton may leave the sub-part by MARGIN (within the surface's domain)
@@ -555,25 +576,32 @@ def _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, centre, s_u, s_v, frame
             u, v = a_c, c_c
             t = ((s0[0] - o0) * d0 + (s0[1] - o1) * d1
                  + (s0[2] - o2) * d2) / (d0 * d0 + d1 * d1 + d2 * d2)
+        log_.event(log, log_.NEWTON, -1, u, v, t, 0.0)
         ok, steps = _newton(point, p, ray, u, v, t, e_lo, e_hi, f_lo, f_hi,
-                            RETRY_ITERATIONS * settings.max_iter, settings.tol, trial, True)
+                            RETRY_ITERATIONS * settings.max_iter, settings.tol, trial, True,
+                            log)
         counts[ITERATIONS] += steps
         alone = False
+        how = 0
         if ok:
             # the sub-part's only root? (from its record when the root is in it)
             if a_lo <= trial[U] <= a_hi and c_lo <= trial[V] <= c_hi:
                 alone = not (flags & enc.FLAG_UNDEFINED) and regular(su_i, sv_i, d0, d1, d2)
+                how = log_.ALONE_REGULAR
             else:
                 alone = _unique(interval, p, e_lo, e_hi, f_lo, f_hi, d0, d1, d2)
+                how = log_.ALONE_UNIQUE
             if tmin <= trial[T] < best_t:
                 best_t = trial[T]
                 for f in range(HIT_FIELDS):
                     best[f] = trial[f]
+                log_.event(log, log_.BEST, -1, trial[T], trial[U], trial[V], 0.0)
                 if settings.any_hit:
                     return best_t
         else:
             counts[FAILURES] += 1
         if alone:
+            log_.event(log, log_.VERDICT, -1, how, depth, 0.0, 0.0)
             continue                      # nothing else here (a nearer root lies elsewhere)
         # split further, testing the quarters against this sub-part's own enclosure (its
         # mean value form, or its box where a formula is undefined in it); where a derivative
@@ -582,13 +610,16 @@ def _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, centre, s_u, s_v, frame
         singular = flags & (enc.FLAG_UNDEFINED | enc.FLAG_UNBOUNDED)
         if not (depth < settings.retry_depth and counts[RETRIES] - spent < RETRY_BUDGET and
                 (depth < SINGULAR_RETRY_DEPTH or not singular)):
-            _unsettle(counts, best, a_lo, a_hi, c_lo, c_hi)    # given up: a nearer root
+            log_.event(log, log_.VERDICT, -1, log_.GIVEN_UP, depth, 0.0, 0.0)
+            _unsettle(scratch, log_.LIMIT, a_lo, a_hi, c_lo, c_hi)   # given up: a nearer root
         elif flags & enc.FLAG_UNDEFINED:
-            top = _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0, box, _ZERO,
-                                 _ZERO, _AXES, a_c, c_c, ray, best_t, best, counts)
+            log_.event(log, log_.VERDICT, -1, log_.SPLIT, depth, 0.0, 0.0)
+            top = _push_quarters(scratch, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0, box, _ZERO,
+                                 _ZERO, _AXES, a_c, c_c, ray, best_t)
         else:
-            top = _push_quarters(sub, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0, s0_i, su_i,
-                                 sv_i, frame, a_c, c_c, ray, best_t, best, counts)
+            log_.event(log, log_.VERDICT, -1, log_.SPLIT, depth, 0.0, 0.0)
+            top = _push_quarters(scratch, top, a_lo, a_hi, c_lo, c_hi, depth + 1.0, s0_i, su_i,
+                                 sv_i, frame, a_c, c_c, ray, best_t)
     return best_t
 
 
@@ -600,7 +631,7 @@ def _leaf(kernels, tree, i, t_in, t_out, ray, best_t, settings, scratch):
     (:func:`_enter`). Returns the new best t (``scratch.best`` holds its hit fields) —
     ``best_t`` itself when the leaf holds no nearer hit."""
     o0, o1, o2, d0, d1, d2, tmin = ray.o0, ray.o1, ray.o2, ray.d0, ray.d1, ray.d2, ray.tmin
-    trial, best, counts = scratch.trial, scratch.best, scratch.counts
+    trial, best, counts, log = scratch.trial, scratch.best, scratch.counts, scratch.log
     node = tree.nodes[i]
     leaf = tree.leaves[node.leaf]
     domain = tree.domain
@@ -624,10 +655,12 @@ def _leaf(kernels, tree, i, t_in, t_out, ray, best_t, settings, scratch):
     if boxed and leaf_entry(leaf.centre, leaf.tangent_u, leaf.tangent_v, u0, v0, u_lo, u_hi,
                             v_lo, v_hi, o0, o1, o2, d0, d1, d2, lo_t,
                             min(best_t, hi_t)) == math.inf:
+        log_.event(log, log_.PROOF, i, log_.EXCLUDED, 0.0, 0.0, 0.0)
         return best_t
     u, v, t = _start(leaf.s0, leaf.s_u, leaf.s_v, leaf.anchor[0], leaf.anchor[1], ray)
+    log_.event(log, log_.NEWTON, i, u, v, t, 0.0)
     ok, steps = _newton(kernels.point, kernels.p, ray, u, v, t, e_lo, e_hi, f_lo, f_hi,
-                        settings.max_iter, settings.tol, trial)
+                        settings.max_iter, settings.tol, trial, False, log)
     counts[ITERATIONS] += steps
     inside = False
     nearer = False
@@ -637,6 +670,7 @@ def _leaf(kernels, tree, i, t_in, t_out, ray, best_t, settings, scratch):
             best_t = trial[T]
             for f in range(HIT_FIELDS):
                 best[f] = trial[f]
+            log_.event(log, log_.BEST, i, trial[T], trial[U], trial[V], 0.0)
             nearer = True
             if settings.any_hit:
                 return best_t
@@ -644,39 +678,44 @@ def _leaf(kernels, tree, i, t_in, t_out, ray, best_t, settings, scratch):
         counts[FAILURES] += 1
     # 1. the root found lies in the leaf and is its only one (stored S_u, S_v)
     alone = inside and regular(leaf.tangent_u, leaf.tangent_v, d0, d1, d2)
+    if alone:
+        log_.event(log, log_.PROOF, i, log_.REGULAR, 0.0, 0.0, 0.0)
+        return best_t
     if settings.retry_depth == 0:         # no further proofs: an unproven leaf stays open
-        if not alone:
-            _unsettle(counts, best, u_lo, u_hi, v_lo, v_hi)
+        log_.event(log, log_.PROOF, i, log_.UNPROVEN, 0.0, 0.0, 0.0)
+        _unsettle(scratch, log_.NO_RETRY, u_lo, u_hi, v_lo, v_hi)
         return best_t
     # A nearer root in this leaf would be missed (a grazing ray can meet a leaf twice, or
     # Newton can fail beside a root): rule it out, cheapest proof first, else search the
     # leaf for it. Roots outside the leaf belong to leaves the traversal still visits.
-    if alone:
-        return best_t
     # 2. the leaf holds no point of the ray before the new best hit
     if nearer and leaf_entry(leaf.centre, leaf.tangent_u, leaf.tangent_v, u0, v0, u_lo, u_hi,
                              v_lo, v_hi, o0, o1, o2, d0, d1, d2, lo_t,
                              min(best_t, hi_t)) == math.inf:
+        log_.event(log, log_.PROOF, i, log_.LEAF_ENTRY, 0.0, 0.0, 0.0)
         return best_t
     # 3. the root found lies beside the leaf and is the only one of the widened region (the
     # derivatives over it stored by the tree: no kernel call)
     if ok and not inside and regular(leaf.reach_u, leaf.reach_v, d0, d1, d2):
+        log_.event(log, log_.PROOF, i, log_.REACH, 0.0, 0.0, 0.0)
         return best_t
     # 4. split the leaf for this ray
+    log_.event(log, log_.PROOF, i, log_.RETRY, 0.0, 0.0, 0.0)
     return _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, leaf.centre, leaf.tangent_u,
                   leaf.tangent_v, m, domain[0], settings, scratch)
 
 
 @numba.njit(inline="always", **_HOT)
-def _push(stack, tstack, room, top, i, t0, t1, domain, best, counts):
+def _push(scratch, room, top, i, t0, t1, domain):
     """Push node i with the ray's range (t0, t1) in it onto the traversal stack, which holds
     ``room`` entries; returns the new top. On a full stack nothing is written: the node's
     part is left unsettled (:func:`_unsettle`), to be settled afterwards."""
     if top >= room:
-        _unsettle(counts, best, domain[i, 0], domain[i, 1], domain[i, 2], domain[i, 3])
+        _unsettle(scratch, log_.STACK_FULL, domain[i, 0], domain[i, 1], domain[i, 2],
+                  domain[i, 3])
         return top
-    stack[top] = i
-    tstack[top, 0], tstack[top, 1] = t0, t1
+    scratch.stack[top] = i
+    scratch.tstack[top, 0], scratch.tstack[top, 1] = t0, t1
     return top + 1
 
 
@@ -685,24 +724,31 @@ def trace_one(kernels, tree, ray, settings, scratch):
     """The nearest hit of one ray (``scratch.best``, t = inf for a miss); counters added to
     ``scratch.counts``. With ``settings.any_hit``, the first hit found in [tmin, tmax)
     (shadow rays). Nearest first (Sect. 4): the nearer child is popped first, and a node
-    that begins beyond the best hit so far is skipped."""
+    that begins beyond the best hit so far is skipped. Each node tested, entered or
+    skipped goes to ``scratch.log`` (:mod:`core.ray_log`; so do the leaves' Newton runs,
+    proofs and retries)."""
     nodes, domain = tree.nodes, tree.domain
     stack, tstack, best, counts = scratch.stack, scratch.tstack, scratch.best, scratch.counts
+    log = scratch.log
     room = min(stack.shape[0], tstack.shape[0])
     tmin, pad = ray.tmin, settings.pad
     best[T] = math.inf
     best_t = ray.tmax
     t0, t1 = _enter(nodes, 0, ray, pad)
     counts[NODES] += 1
-    if t0 > t1 or t1 < tmin or t0 > best_t:
+    enters = not (t0 > t1 or t1 < tmin or t0 > best_t)
+    log_.event(log, log_.TESTED, 0, t0, t1, 1.0 if enters else 0.0, 0.0)
+    if not enters:
         return False
-    top = _push(stack, tstack, room, 0, 0, t0, t1, domain, best, counts)
+    top = _push(scratch, room, 0, 0, t0, t1, domain)
     found = False
     while top > 0:
         top -= 1
         i = stack[top]
         if tstack[top, 0] > best_t:
+            log_.event(log, log_.SKIPPED, i, tstack[top, 0], best_t, 0.0, 0.0)
             continue
+        log_.event(log, log_.ENTERED, i, tstack[top, 0], tstack[top, 1], 0.0, 0.0)
         c = nodes[i].child
         if c >= 0:
             # both children's ranges; push the farther first so the nearer is popped next
@@ -711,17 +757,19 @@ def trace_one(kernels, tree, ray, settings, scratch):
             counts[NODES] += 2
             hit_a = a0 <= a1 and a1 >= tmin and a0 <= best_t
             hit_b = b0 <= b1 and b1 >= tmin and b0 <= best_t
+            log_.event(log, log_.TESTED, c, a0, a1, 1.0 if hit_a else 0.0, 0.0)
+            log_.event(log, log_.TESTED, c + 1, b0, b1, 1.0 if hit_b else 0.0, 0.0)
             if hit_a and hit_b:
                 if a0 <= b0:
-                    top = _push(stack, tstack, room, top, c + 1, b0, b1, domain, best, counts)
-                    top = _push(stack, tstack, room, top, c, a0, a1, domain, best, counts)
+                    top = _push(scratch, room, top, c + 1, b0, b1, domain)
+                    top = _push(scratch, room, top, c, a0, a1, domain)
                 else:
-                    top = _push(stack, tstack, room, top, c, a0, a1, domain, best, counts)
-                    top = _push(stack, tstack, room, top, c + 1, b0, b1, domain, best, counts)
+                    top = _push(scratch, room, top, c, a0, a1, domain)
+                    top = _push(scratch, room, top, c + 1, b0, b1, domain)
             elif hit_a:
-                top = _push(stack, tstack, room, top, c, a0, a1, domain, best, counts)
+                top = _push(scratch, room, top, c, a0, a1, domain)
             elif hit_b:
-                top = _push(stack, tstack, room, top, c + 1, b0, b1, domain, best, counts)
+                top = _push(scratch, room, top, c + 1, b0, b1, domain)
             continue
         new_t = _leaf(kernels, tree, i, tstack[top, 0], tstack[top, 1], ray, best_t, settings,
                       scratch)
@@ -1275,76 +1323,107 @@ def _interruptible(kernel, n, *args):
         raise failed[0]
 
 
-def trace_path(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, options=None):
-    """One ray, step by step, for inspection (slow, Python): the same traversal and Newton
-    iteration as :func:`trace`, recorded.
+def _settings(tree, options, any_hit: bool = False) -> Settings:
+    """:class:`Settings` of a trace of ``tree`` with ``options``, as :func:`trace` makes
+    them."""
+    return Settings(bool(any_hit), int(options.max_iterations),
+                    np.array([options.newton_tolerance, tree.scale]), int(options.retry_depth),
+                    float(options.slab_pad), bool(options.tiles))
 
-    Returns a dict: ``visited`` (node ids whose enclosure was tested, in order), ``entered``
-    (those the ray entered), ``leaves`` (a list of ``{"node", "start", "path", "converged"}``
-    with the Newton iterates ``(u, v, t)`` from the leaf's parallelogram start), and ``hit``
-    (``(t, u, v)`` or None). Retries (sub-parts) are not recorded; ``trace`` tells their count.
+
+def _params(tree) -> np.ndarray:
+    """The tree's parameter values as the kernels take them (one unused value if none)."""
+    p = tree.params if tree.params.size else np.zeros(1)
+    return np.ascontiguousarray(p, dtype=np.float64)
+
+
+_LOGGED_SIG = types.void(POINT_FN, INTERVAL_FN, types.float64[::1], _RECORDS_T,
+                         types.float64[::1], types.float64[::1], types.float64, types.float64,
+                         _SETTINGS_T, types.float64[:, ::1], types.int64[::1],
+                         types.float64[::1], types.int64[::1])
+
+
+@njit_first_class(_LOGGED_SIG, **_JIT)
+def _trace_logged(point, interval, p, tree, o, d, tmin, tmax, settings, rows, count, best,
+                  counts):
+    """:func:`trace_one` of the ray o + t d, t in [tmin, tmax), as :func:`_trace_tile`
+    starts each ray, with the event log ``(rows, count)``; its ``best`` (hit fields, then
+    the hull of its unsettled parts) and ``counts`` out."""
+    scratch = _scratch(STACK, log_.Log(rows, count))
+    cnt, hit = scratch.counts, scratch.best
+    for f in range(COUNT_FIELDS):
+        cnt[f] = 0
+    hit[LOOSE], hit[LOOSE + 1] = math.inf, -math.inf
+    hit[LOOSE + 2], hit[LOOSE + 3] = math.inf, -math.inf
+    ray = Ray(o[0], o[1], o[2], d[0], d[1], d[2], tmin, tmax)
+    trace_one(SurfaceKernels(point, interval, p), tree, ray, settings, scratch)
+    for f in range(BEST_FIELDS):
+        best[f] = hit[f]
+    for f in range(COUNT_FIELDS):
+        counts[f] = cnt[f]
+
+
+def trace_logged(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, options=None,
+                 log=None):
+    """One ray through the tracer itself (:func:`trace_one`, then :func:`_settle` as
+    :func:`trace` does), with its event log: what the pixel inspector shows (Sect. 4).
+
+    Parameters
+    ----------
+    tree, kernels, tmin, tmax, options : as :func:`trace`
+    origin, direction : the ray, 3 numbers each
+    log : a :class:`core.ray_log.Log` to write to (default: :data:`core.ray_log.ROWS` rows);
+        a full log stops logging (``dropped`` counts what it left out), never the trace
+
+    Returns
+    -------
+    dict
+        The walk of :func:`core.ray_log.replay` (nodes tested, entered and skipped; each
+        leaf's Newton iterates, the proof that settled it, its retry's sub-parts; the parts
+        left unsettled), and ``hit`` (``(t, u, v)`` or None), ``hits`` (6,) and ``counts``
+        (5,): the ray's row of :func:`trace`'s results, bit for bit; ``search``: None, or
+        what the certified search of its unsettled parts (:func:`_settle`) decided —
+        ``"nearer"`` (its root replaced the hit), ``"settled"`` or ``"undecided"``.
 
     Examples
     --------
     >>> from paratrace.core.scene import load_surface
     >>> from paratrace.core.tree import build_tree
     >>> s = load_surface("sphere")
-    >>> r = trace_path(build_tree(s), s.kernels(), (0, -5, 0.1), (0, 1, 0))
-    >>> round(r["hit"][0], 6), len(r["leaves"][0]["path"]) > 1
-    (4.005013, True)
+    >>> r = trace_logged(build_tree(s), s.kernels(), (0.1, -5, 0.2), (0, 1, 0))
+    >>> round(r["hit"][0], 6), [leaf["proof"] for leaf in r["leaves"]], r["search"]
+    (4.025321, ['regular'], None)
     """
     from .config import TraceOptions
 
     options = options or TraceOptions()
-    o = np.asarray(origin, dtype=np.float64)
-    d = np.asarray(direction, dtype=np.float64)
-    p = tree.params if tree.params.size else np.zeros(1)
-    p = np.ascontiguousarray(p, dtype=np.float64)
-    tol = (options.newton_tolerance, tree.scale)
-    pad = options.slab_pad
-    out = {"visited": [], "entered": [], "leaves": [], "hit": None}
-    best_t = tmax
-    stack = [(0, -math.inf)]
-    ray = Ray(*o, *d, tmin, tmax)
-    t0, t1 = _enter(tree.nodes, 0, ray, pad)
-    out["visited"].append(0)
-    if t0 > t1 or t1 < tmin:
-        return out
-    while stack:
-        i, entry = stack.pop()
-        if entry > best_t:
-            continue
-        out["entered"].append(i)
-        node = tree.nodes[i]
-        c = int(node["child"])
-        if c >= 0:
-            ranges = []
-            for k in (c, c + 1):
-                a, b = _enter(tree.nodes, k, ray, pad)
-                out["visited"].append(k)
-                if a <= b and b >= tmin and a <= best_t:
-                    ranges.append((a, k))
-            for a, k in sorted(ranges, reverse=True):
-                stack.append((k, a))
-            continue
-        k = int(node["leaf"])
-        u_lo, u_hi, v_lo, v_hi = tree.domain[i]
-        lf = tree.leaf_records[k]
-        u, v, t = _start(lf["s0"], lf["s_u"], lf["s_v"], *lf["anchor"], ray)
-        box = newton_region(tree.domain, i, MARGIN)
-        path = [(float(u), float(v), float(t))]
-        converged = False
-        for steps in range(1, options.max_iterations + 1):
-            res = np.empty(HIT_FIELDS)
-            ok, n = _newton(kernels.point, p, ray, u, v, t, *box, steps, np.array(tol), res)
-            path.append((float(res[U]), float(res[V]), float(res[T])))
-            if ok:
-                converged = True
-                break
-        leaf = {"node": i, "start": path[0], "path": path, "converged": converged}
-        out["leaves"].append(leaf)
-        t_hit = path[-1][2]
-        if converged and tmin <= t_hit < best_t:
-            best_t = t_hit
-            out["hit"] = (t_hit, path[-1][0], path[-1][1])
-    return out
+    o = np.array(origin, dtype=np.float64).ravel()
+    d = np.array(direction, dtype=np.float64).ravel()
+    if o.shape != (3,) or d.shape != (3,):
+        raise ValueError(f"a ray needs an origin and a direction of 3 numbers each, got "
+                         f"{o.size} and {d.size}")
+    log = log if log is not None else log_.Log(np.zeros((log_.ROWS, log_.FIELDS)),
+                                               np.zeros(2, np.int64))
+    log.count[:] = 0
+    p = _params(tree)
+    best = np.empty(BEST_FIELDS)
+    counts = np.empty((1, COUNT_FIELDS), np.int64)
+    _trace_logged(kernels.point, kernels.interval, p, tree.records, o, d, float(tmin),
+                  float(tmax), _settings(tree, options), log.rows, log.count, best, counts[0])
+    hits = np.full((1, HIT_FIELDS), math.nan)
+    hits[0, T] = best[T]
+    if best[T] < math.inf:
+        hits[0, 1:] = best[1:HIT_FIELDS]
+    loose = np.ascontiguousarray(best[None, LOOSE:LOOSE + 4])
+    search = None
+    if options.retry_depth > 0 and counts[0, UNSETTLED] > 0:
+        t = hits[0, T]
+        _settle(kernels, p, o[None], d[None], np.array([float(tmin)]),
+                np.array([float(tmax)]), hits, counts, loose)
+        search = ("nearer" if hits[0, T] != t else
+                  "settled" if counts[0, UNSETTLED] == 0 else "undecided")
+    walk = log_.replay(log.rows[:log.count[0]], log.count[1])
+    walk["hits"], walk["counts"], walk["search"] = hits[0], counts[0], search
+    walk["hit"] = (float(hits[0, T]), float(hits[0, U]), float(hits[0, V])) \
+        if hits[0, T] < math.inf else None
+    return walk

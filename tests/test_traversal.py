@@ -60,7 +60,7 @@ def _trace_with_stack(point, interval, p, tree, origin, directions, settings, ro
     full = _scratch(room + GUARD)
     short = Scratch(full.stack[:room], full.tstack[:room], full.sub, full.rec, full.trial,
                     full.best, full.counts, full.leaves, full.entry, full.shifted, full.d_lo,
-                    full.d_hi)
+                    full.d_hi, full.log)
     best = full.best
     for r in range(directions.shape[0]):
         full.stack[:] = SENTINEL
