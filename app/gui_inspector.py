@@ -9,9 +9,12 @@ the four corner boxes of Eq. (2.8) (red in Fig. 3) and the enclosing parallelepi
 The end boxes are computed here from the part's record in plain floating point: they are
 for drawing, not for any test (the tree's slabs are the rigorous ones).
 
-:func:`ray_geometry` draws what :func:`core.intersect.trace_path` records: the nodes whose
-enclosure the ray was tested against, those it entered, the leaves where Newton ran, and the
-iterates ``s(u_k, v_k)`` from the parallelogram's start point to the hit.
+:func:`ray_geometry` draws what the tracer itself did for one ray, from its event log
+(:func:`core.intersect.trace_logged`, :mod:`core.ray_log`): the nodes whose enclosure the
+ray was tested against, those it entered, the leaves where Newton ran, the iterates
+``s(u_k, v_k)`` of every Newton run from its start point, and where no one-root proof settled
+a leaf — the grazing rays — the sub-parts its retry enclosed afresh (their interval boxes).
+The summary names the proof that settled each leaf.
 """
 
 from __future__ import annotations
@@ -126,18 +129,24 @@ class RayGeometry:
     tested : grid of the nodes whose enclosure the ray was tested against
     entered : grid of the nodes the ray entered (a subset of ``tested``)
     iterated : grid of the leaves where Newton ran
+    retried : grid of the interval boxes of the sub-parts that retries enclosed afresh
+        (cell array ``newton``: 1 where Newton ran in it)
     ray : the ray as a line, from the eye to the hit (or past the scene)
-    iterates : points ``s(u_k, v_k)`` of every Newton run, in order, with a ``step`` array
+    iterates : points ``s(u_k, v_k)`` of every Newton run (the leaves' and the sub-parts'),
+        in order, with ``step`` and ``run`` arrays
     hit : the hit point (3,) or None
-    summary : one line of text
+    proofs : how many leaves each one-root proof settled (:data:`core.ray_log.PROOFS`)
+    summary : a few lines of text
     """
 
     tested: object
     entered: object
     iterated: object
+    retried: object
     ray: object
     iterates: object
     hit: object
+    proofs: dict
     summary: str
 
 
@@ -156,9 +165,74 @@ def _node_grid(trees_frames, ids_per_surface) -> pv.UnstructuredGrid:
                      {"node_id": np.concatenate(node), "surface": np.concatenate(surf)})
 
 
+def _retried_grid(paths, translates) -> pv.UnstructuredGrid:
+    """The interval boxes of the retries' sub-parts of every surface, placed."""
+    grids = []
+    for k, path in enumerate(paths):
+        parts = [p for leaf in path["leaves"] for p in leaf["retry"] if p["box"] is not None]
+        parts = [p for p in parts if np.all(np.isfinite(p["box"]))]
+        if parts:
+            grids.append(placed_boxes(np.array([p["box"] for p in parts]), translates[k],
+                                      {"newton": np.array([bool(p["path"]) for p in parts],
+                                                          dtype=np.int64),
+                                       "surface": np.full(len(parts), k, np.int64)}))
+    if not grids:
+        return pv.UnstructuredGrid()
+    return grids[0] if len(grids) == 1 else pv.merge(grids)
+
+
+def _runs(path) -> list:
+    """The Newton runs of one surface's walk, in order: each leaf's, then its sub-parts'."""
+    runs = []
+    for leaf in path["leaves"]:
+        if leaf["path"]:
+            runs.append(leaf)
+        runs.extend(p for p in leaf["retry"] if p["path"])
+    return runs
+
+
+def _proof_counts(paths) -> dict:
+    counts: dict = {}
+    for path in paths:
+        for leaf in path["leaves"]:
+            if leaf["proof"] is not None:
+                counts[leaf["proof"]] = counts.get(leaf["proof"], 0) + 1
+    return counts
+
+
+def _retry_line(paths) -> str:
+    """What the retries did: sub-parts enclosed, missed, proven alone, split, given up."""
+    parts = [p for path in paths for leaf in path["leaves"] for p in leaf["retry"]]
+    if not parts:
+        return ""
+    verdicts: dict = {}
+    for p in parts:
+        key = (p["verdict"] or "?").split(" (")[0]
+        verdicts[key] = verdicts.get(key, 0) + 1
+    enclosed = sum(p["box"] is not None for p in parts)
+    what = ", ".join(f"{n} {v}" for v, n in sorted(verdicts.items()))
+    return f"retry: {len(parts)} sub-parts ({enclosed} enclosed afresh): {what}"
+
+
+def _how_hit(path, best) -> str:
+    """Which Newton run gave the hit, and how its leaf was settled."""
+    if path["search"] == "nearer":
+        return (f"hit t = {best[0]:.6g} at (u, v) = ({best[1]:.5g}, {best[2]:.5g}), found by "
+                f"the certified search of the unsettled parts")
+    for leaf in reversed(path["leaves"]):
+        parts = [p for p in leaf["retry"] if p["best"]]
+        if parts or leaf["best"]:
+            run = parts[-1] if parts else leaf
+            where = "in a retried sub-part of leaf" if parts else "in leaf"
+            return (f"hit t = {best[0]:.6g} at (u, v) = ({best[1]:.5g}, {best[2]:.5g}) after "
+                    f"{run['steps']} Newton steps {where} {leaf['node']} "
+                    f"(settled: {leaf['proof']})")
+    return f"hit t = {best[0]:.6g}"
+
+
 def ray_geometry(paths, trees_frames, surfaces, params, translates, origin, direction,
                  far: float, label: str = "ray") -> RayGeometry:
-    """Geometry of one ray from the :func:`core.intersect.trace_path` result of every
+    """Geometry of one ray from the :func:`core.intersect.trace_logged` walk of every
     surface (``paths[k]``, traced in the surface's frame: the ray taken there by
     ``translates[k]``, a :class:`core.transform.Transform` or a translation).
 
@@ -173,13 +247,13 @@ def ray_geometry(paths, trees_frames, surfaces, params, translates, origin, dire
             best, best_k = path["hit"], k
     tested = _node_grid(trees_frames, [p["visited"] for p in paths])
     entered = _node_grid(trees_frames, [p["entered"] for p in paths])
-    iterated = _node_grid(trees_frames, [[leaf["node"] for leaf in p["leaves"]]
+    iterated = _node_grid(trees_frames, [[leaf["node"] for leaf in p["leaves"] if leaf["path"]]
                                          for p in paths])
     points, steps, runs = [], [], []
     n_runs = 0
     for k, path in enumerate(paths):
-        for leaf in path["leaves"]:
-            uvt = np.asarray(leaf["path"], dtype=np.float64).reshape(-1, 3)
+        for run in _runs(path):
+            uvt = np.asarray(run["path"], dtype=np.float64).reshape(-1, 3)
             with np.errstate(all="ignore"):
                 s, _, _ = surfaces[k].evaluate(uvt[:, 0], uvt[:, 1], params[k])
                 s = placement(translates[k]).point(
@@ -193,7 +267,7 @@ def ray_geometry(paths, trees_frames, surfaces, params, translates, origin, dire
         iterates = pv.PolyData(np.concatenate(points))
         iterates.point_data["step"] = np.concatenate(steps)
         iterates.point_data["run"] = np.concatenate(runs)
-        # one polyline per Newton run: the path from the parallelogram's start to the end
+        # one polyline per Newton run: the path from its start point to its end
         lines, first = [], 0
         for run in points:
             if len(run) > 1:
@@ -208,15 +282,24 @@ def ray_geometry(paths, trees_frames, surfaces, params, translates, origin, dire
     ray = pv.Line(origin, end)
     n_tested = sum(len(p["visited"]) for p in paths)
     n_entered = sum(len(p["entered"]) for p in paths)
-    leaves = [leaf for p in paths for leaf in p["leaves"]]
-    if best is not None:
-        done = [leaf for leaf in paths[best_k]["leaves"] if leaf["converged"]]
-        last = min(done, key=lambda leaf: abs(leaf["path"][-1][2] - best[0]))
-        how = (f"hit t = {best[0]:.6g} at (u, v) = ({best[1]:.5g}, {best[2]:.5g}) after "
-               f"{len(last['path']) - 1} Newton steps")
-    else:
-        how = "no hit"
-    failed = sum(1 for leaf in leaves if not leaf["converged"])
-    summary = (f"{label}: {n_tested} enclosures tested, {n_entered} entered, "
-               f"{len(leaves)} leaves iterated ({failed} failed)\n{how}")
-    return RayGeometry(tested, entered, iterated, ray, iterates, hit, summary)
+    newton = [leaf for p in paths for leaf in p["leaves"] if leaf["path"]]
+    failed = sum(1 for leaf in newton if not leaf["converged"])
+    proofs = _proof_counts(paths)
+    lines = [f"{label}: {n_tested} enclosures tested, {n_entered} entered, {len(newton)} "
+             f"leaves iterated ({failed} failed)"]
+    if proofs:
+        lines.append("leaves settled by: " + ", ".join(f"{name} {n}" for name, n in
+                                                        sorted(proofs.items())))
+    retry = _retry_line(paths)
+    if retry:
+        lines.append(retry)
+    unsettled = sum(len(p["unsettled"]) for p in paths)
+    if unsettled:
+        search = {p["search"] for p in paths} - {None}
+        lines.append(f"{unsettled} parts unsettled; certified search: "
+                     f"{', '.join(sorted(search)) or 'not run'}")
+    if any(p["dropped"] for p in paths):
+        lines.append(f"log full: {sum(p['dropped'] for p in paths)} events not shown")
+    lines.append(_how_hit(paths[best_k], best) if best is not None else "no hit")
+    return RayGeometry(tested, entered, iterated, _retried_grid(paths, translates), ray,
+                       iterates, hit, proofs, "\n".join(lines))

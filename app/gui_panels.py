@@ -41,8 +41,10 @@ LINE_BOX = (0.98, 0.80, 0.10)
 CORNER_BOX = (0.86, 0.12, 0.12)
 PARALLELEPIPED = (0.10, 0.35, 0.80)
 PATCH = (0.95, 0.45, 0.15)
-#: The ray inspector: tested, entered and iterated nodes; the ray; Newton's iterates.
+#: The ray inspector: tested, entered and iterated nodes; the ray; Newton's iterates; the
+#: sub-parts a retry enclosed afresh (a grazing ray's leaf that no proof settled).
 TESTED, ENTERED, ITERATED = (0.55, 0.55, 0.6), (0.2, 0.55, 0.9), (0.95, 0.5, 0.05)
+RETRIED = (0.1, 0.65, 0.3)
 RAY, ITERATE = (0.8, 0.05, 0.55), (0.05, 0.05, 0.05)
 BOX_OPACITY = 0.35
 BOX_EDGE = (0.1, 0.1, 0.15)
@@ -74,7 +76,7 @@ SHORT_TITLES = {"gaussian_curvature": "K", "mean_curvature": "H", "area": "area"
 
 VIEW, BEAUTY, HEAT, STRIP = (0, 0), (0, 1), (0, 2), (1, 0)
 _INSPECT = ("patch", "lines", "line_boxes", "corners", "pp", "tested", "entered",
-            "iterated", "ray", "iterates", "hit")
+            "iterated", "retried", "ray", "iterates", "hit")
 
 
 class SceneView:
@@ -315,8 +317,8 @@ class SceneView:
 
     def show_ray(self, r) -> None:
         """A ray's :class:`app.gui_inspector.RayGeometry` (the model's selected pixel): the
-        nodes it was tested against and entered, the leaves iterated, the Newton iterates;
-        a marker on the pixel."""
+        nodes it was tested against and entered, the leaves iterated, the sub-parts its
+        retries enclosed, the Newton iterates; a marker on the pixel."""
         self.clear_inspector()
         self.ray = r                 # what the view shows
         _, i, j = self.app.selection
@@ -335,6 +337,10 @@ class SceneView:
             pl.add_mesh(r.iterated, color=ITERATED, opacity=0.6, show_edges=True,
                         edge_color=ITERATED, edge_opacity=1.0, line_width=2,
                         name="inspect:iterated", **add)
+        if r.retried.n_cells:
+            pl.add_mesh(r.retried, color=RETRIED, opacity=0.45, show_edges=True,
+                        edge_color=RETRIED, edge_opacity=1.0, line_width=2,
+                        name="inspect:retried", **add)
         pl.add_mesh(r.ray, color=RAY, line_width=3, name="inspect:ray", **add)
         if r.iterates.n_points:
             pl.add_mesh(r.iterates, color=ITERATE, point_size=10, line_width=2,

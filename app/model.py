@@ -639,10 +639,12 @@ class Model:
         self.draw()
 
     def pick_pixel(self, i: int, j: int) -> None:
-        """Show the ray of pixel (column i, row j from the top) of the shown image: the nodes
-        it visited and its Newton path (Sect. 4)."""
+        """Show the ray of pixel (column i, row j from the top) of the shown image, as the
+        tracer traced it (its event log, :func:`core.intersect.trace_logged`): the nodes it
+        visited, its Newton paths, the proofs that settled its leaves and its retries
+        (Sect. 4)."""
         from ..core.camera import primary_rays
-        from ..core.intersect import trace_path
+        from ..core.intersect import trace_logged
         from .gui_inspector import ray_geometry
 
         i, j = int(i), int(j)
@@ -657,8 +659,8 @@ class Model:
             # the ray in the surface's frame (same t), as the tracer takes it
             o_s, d_s = placed.transform.to_surface(np.reshape(origin, (1, 3)),
                                                    np.reshape(d, (1, 3)))
-            paths.append(trace_path(tree, kern, o_s[0], d_s[0],
-                                    options=self.prep.trace_options))
+            paths.append(trace_logged(tree, kern, o_s[0], d_s[0],
+                                      options=self.prep.trace_options))
         surfaces = self.scene.surfaces
         r = ray_geometry(paths, self.boxes.frames, [p.surface for p in surfaces],
                          [p.params or None for p in surfaces],
