@@ -215,19 +215,18 @@ def _retry_line(paths) -> str:
 
 
 def _how_hit(path, best) -> str:
-    """Which Newton run gave the hit, and how its leaf was settled."""
+    """The hit, the Newton steps of the run that found it, and where that run was (its
+    leaf's proof is on the line above)."""
+    at = f"hit t = {best[0]:.6g} at (u, v) = ({best[1]:.5g}, {best[2]:.5g})"
     if path["search"] == "nearer":
-        return (f"hit t = {best[0]:.6g} at (u, v) = ({best[1]:.5g}, {best[2]:.5g}), found by "
-                f"the certified search of the unsettled parts")
+        return f"{at}, found by the certified search of the unsettled parts"
     for leaf in reversed(path["leaves"]):
         parts = [p for p in leaf["retry"] if p["best"]]
         if parts or leaf["best"]:
             run = parts[-1] if parts else leaf
-            where = "in a retried sub-part of leaf" if parts else "in leaf"
-            return (f"hit t = {best[0]:.6g} at (u, v) = ({best[1]:.5g}, {best[2]:.5g}) after "
-                    f"{run['steps']} Newton steps {where} {leaf['node']} "
-                    f"(settled: {leaf['proof']})")
-    return f"hit t = {best[0]:.6g}"
+            where = f", in a retried sub-part of leaf {leaf['node']}" if parts else ""
+            return f"{at} after {run['steps']} Newton steps{where}"
+    return at
 
 
 def ray_geometry(paths, trees_frames, surfaces, params, translates, origin, direction,

@@ -102,7 +102,7 @@ def test_click_on_a_grazing_pixel_shows_its_retry(make_app, snap):
     view = app.panels.view
     view.camera.azimuth = 30.0
     lo, hi = np.reshape(r.retried.bounds, (3, 2)).T
-    view.reset_camera(render=False, bounds=np.ravel(np.c_[lo - 2.0 * (hi - lo),
-                                                          hi + 2.0 * (hi - lo)]))
+    view.reset_camera(render=False, bounds=np.ravel(np.c_[lo - 0.5 * (hi - lo),
+                                                          hi + 0.5 * (hi - lo)]))
     view.reset_camera_clipping_range()
     snap(app)
