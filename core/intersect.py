@@ -161,7 +161,7 @@ class Scratch(NamedTuple):
     """One chunk's work space (:func:`_scratch`): the traversal stack (node, t range), the
     retry stack, a part record, the current ray's trial and best hit and its counters, a
     tile's leaves with their entry bounds, shifted slabs and direction box, and the event
-    log (:mod:`core.ray_log`; no rows: off)."""
+    log (:mod:`core.ray_log`; None, the image's rays: no event code compiled)."""
 
     stack: np.ndarray           # (STACK,) int64
     tstack: np.ndarray          # (STACK, 2)
@@ -175,22 +175,23 @@ class Scratch(NamedTuple):
     shifted: np.ndarray         # (TILE_LEAVES, 15)
     d_lo: np.ndarray            # (3,)
     d_hi: np.ndarray            # (3,)
-    log: log_.Log               # (rows, core.ray_log.FIELDS) and its count
+    log: object                 # None, or a core.ray_log.Log
 
 
 @numba.njit(**_JIT)
-def _scratch(stack_size, log=None):
-    """A chunk's :class:`Scratch`, its traversal stack ``stack_size`` deep, logging to
-    ``log`` (a :class:`core.ray_log.Log`; none: no log)."""
-    if log is None:
-        events = log_.new_log(0)
-    else:
-        events = log
+def _scratch(stack_size):
+    """A chunk's :class:`Scratch`, its traversal stack ``stack_size`` deep, without a log."""
+    return _scratch_logging(stack_size, None)
+
+
+@numba.njit(**_JIT)
+def _scratch_logging(stack_size, log):
+    """A :class:`Scratch` logging to ``log`` (a :class:`core.ray_log.Log`, or None)."""
     return Scratch(np.empty(stack_size, np.int64), np.empty((stack_size, 2)),
                    np.empty((RETRY_STACK, 6)), np.empty(enc.RECORD), np.empty(HIT_FIELDS),
                    np.empty(BEST_FIELDS), np.zeros(COUNT_FIELDS, np.int64),
                    np.empty(TILE_LEAVES, np.int64), np.empty(TILE_LEAVES),
-                   np.empty((TILE_LEAVES, 15)), np.empty(3), np.empty(3), events)
+                   np.empty((TILE_LEAVES, 15)), np.empty(3), np.empty(3), log)
 
 
 @numba.njit(inline="always", **_HOT)
@@ -1349,7 +1350,7 @@ def _trace_logged(point, interval, p, tree, o, d, tmin, tmax, settings, rows, co
     """:func:`trace_one` of the ray o + t d, t in [tmin, tmax), as :func:`_trace_tile`
     starts each ray, with the event log ``(rows, count)``; its ``best`` (hit fields, then
     the hull of its unsettled parts) and ``counts`` out."""
-    scratch = _scratch(STACK, log_.Log(rows, count))
+    scratch = _scratch_logging(STACK, log_.Log(rows, count))
     cnt, hit = scratch.counts, scratch.best
     for f in range(COUNT_FIELDS):
         cnt[f] = 0
@@ -1402,8 +1403,7 @@ def trace_logged(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, opti
     if o.shape != (3,) or d.shape != (3,):
         raise ValueError(f"a ray needs an origin and a direction of 3 numbers each, got "
                          f"{o.size} and {d.size}")
-    log = log if log is not None else log_.Log(np.zeros((log_.ROWS, log_.FIELDS)),
-                                               np.zeros(2, np.int64))
+    log = log if log is not None else log_.new_log(log_.ROWS)
     log.count[:] = 0
     p = _params(tree)
     best = np.empty(BEST_FIELDS)

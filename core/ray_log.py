@@ -13,13 +13,14 @@ runs it for one ray; :func:`replay` turns the rows into the walk the inspector d
 A log is :class:`Log`: ``rows`` (n, :data:`FIELDS`) float64, one event a row — its kind, a
 node (-1 where none: inside a Newton run or a retry), then up to :data:`VALUES` numbers whose
 meaning each kind's constant states — and ``count`` (2,) int64: rows written, events dropped
-because the log was full (then logging stops; nothing is written beyond ``rows``). A log
-with no rows is off: each event point costs one predictable branch and writes nothing.
+because the log was full (then logging stops; nothing is written beyond ``rows``). The
+tracer's own scratch carries ``None`` instead: :func:`event` and its kin are then compiled
+to nothing (numba picks their body by the log's type), so the image's rays run the very code
+they ran before the log existed; a log with no rows writes nothing either.
 
 Examples
 --------
->>> import numpy as np
->>> log = Log(np.zeros((2, FIELDS)), np.zeros(2, np.int64))
+>>> log = new_log(2)
 >>> for node in (0, 1, 2):
 ...     event(log, TESTED, node, 0.5, 1.5, 1.0, 0.0)
 >>> int(log.count[0]), int(log.count[1]), log.rows[1, :3].tolist()
@@ -32,6 +33,8 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba import types
+from numba.extending import overload
 
 #: Nothing here allocates: compiled without numba's reference counting (as the tracer).
 _JIT = {"cache": True, "error_model": "numpy", "_nrt": False}
@@ -128,13 +131,12 @@ class Log(NamedTuple):
     count: np.ndarray
 
 
-@numba.njit(cache=True)
-def new_log(rows):
-    """A log of ``rows`` rows (0: off)."""
-    return Log(np.zeros((rows, FIELDS)), np.zeros(2, np.int64))
+def new_log(rows: int) -> Log:
+    """A log of ``rows`` rows."""
+    return Log(np.zeros((int(rows), FIELDS)), np.zeros(2, np.int64))
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(**_JIT)
 def _row(log):
     """The row the next event goes to, or -1 (logging off, or the log full: then the event
     is counted as dropped)."""
@@ -149,9 +151,8 @@ def _row(log):
     return n
 
 
-@numba.njit(inline="always", **_JIT)
-def event(log, kind, node, a, b, c, d):
-    """Append an event with (up to) four values."""
+@numba.njit(**_JIT)
+def _event(log, kind, node, a, b, c, d):
     n = _row(log)
     if n >= 0:
         r = log.rows
@@ -159,9 +160,8 @@ def event(log, kind, node, a, b, c, d):
         r[n, 2], r[n, 3], r[n, 4], r[n, 5] = a, b, c, d
 
 
-@numba.njit(inline="always", **_JIT)
-def event5(log, kind, node, a, b, c, d, e):
-    """Append an event with five values."""
+@numba.njit(**_JIT)
+def _event5(log, kind, node, a, b, c, d, e):
     n = _row(log)
     if n >= 0:
         r = log.rows
@@ -169,10 +169,8 @@ def event5(log, kind, node, a, b, c, d, e):
         r[n, 2], r[n, 3], r[n, 4], r[n, 5], r[n, 6] = a, b, c, d, e
 
 
-@numba.njit(inline="always", **_JIT)
-def event_part(log, kind, a_lo, a_hi, c_lo, c_hi, box):
-    """Append an event of a retry's sub-part [a_lo,a_hi]×[c_lo,c_hi] with its interval box
-    (6 bounds)."""
+@numba.njit(**_JIT)
+def _event_part(log, kind, a_lo, a_hi, c_lo, c_hi, box):
     n = _row(log)
     if n >= 0:
         r = log.rows
@@ -180,6 +178,48 @@ def event_part(log, kind, a_lo, a_hi, c_lo, c_hi, box):
         r[n, 2], r[n, 3], r[n, 4], r[n, 5] = a_lo, a_hi, c_lo, c_hi
         for f in range(6):
             r[n, 6 + f] = box[f]
+
+
+def event(log, kind, node, a, b, c, d):
+    """Append an event with (up to) four values to ``log`` (None: nothing)."""
+    if log is not None:
+        _event(log, kind, node, a, b, c, d)
+
+
+def event5(log, kind, node, a, b, c, d, e):
+    """Append an event with five values to ``log`` (None: nothing)."""
+    if log is not None:
+        _event5(log, kind, node, a, b, c, d, e)
+
+
+def event_part(log, kind, a_lo, a_hi, c_lo, c_hi, box):
+    """Append an event of a retry's sub-part [a_lo,a_hi]×[c_lo,c_hi] with its interval box
+    (6 bounds) to ``log`` (None: nothing)."""
+    if log is not None:
+        _event_part(log, kind, a_lo, a_hi, c_lo, c_hi, box)
+
+
+# In compiled code the log's type decides: no log (None), no code at all.
+@overload(event, jit_options=_JIT)
+def _event_typed(log, kind, node, a, b, c, d):
+    if isinstance(log, types.NoneType):
+        return lambda log, kind, node, a, b, c, d: None
+    return lambda log, kind, node, a, b, c, d: _event(log, kind, node, a, b, c, d)
+
+
+@overload(event5, jit_options=_JIT)
+def _event5_typed(log, kind, node, a, b, c, d, e):
+    if isinstance(log, types.NoneType):
+        return lambda log, kind, node, a, b, c, d, e: None
+    return lambda log, kind, node, a, b, c, d, e: _event5(log, kind, node, a, b, c, d, e)
+
+
+@overload(event_part, jit_options=_JIT)
+def _event_part_typed(log, kind, a_lo, a_hi, c_lo, c_hi, box):
+    if isinstance(log, types.NoneType):
+        return lambda log, kind, a_lo, a_hi, c_lo, c_hi, box: None
+    return lambda log, kind, a_lo, a_hi, c_lo, c_hi, box: _event_part(
+        log, kind, a_lo, a_hi, c_lo, c_hi, box)
 
 
 def _leaf(node: int) -> dict:
