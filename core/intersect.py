@@ -1388,9 +1388,8 @@ _LOGGED_SIG = types.void(POINT_FN, INTERVAL_FN, types.float64[::1], _RECORDS_T,
                          types.float64[::1], types.int64[::1])
 
 
-@njit_first_class(_LOGGED_SIG, **_JIT)
-def _trace_logged(point, interval, p, tree, o, d, tmin, tmax, settings, rows, count, best,
-                  counts):
+def _trace_logged_ray(point, interval, p, tree, o, d, tmin, tmax, settings, rows, count, best,
+                      counts):
     """:func:`trace_one` of the ray o + t d, t in [tmin, tmax), as :func:`_trace_tile`
     starts each ray, with the event log ``(rows, count)``; its ``best`` (hit fields, then
     the hull of its unsettled parts) and ``counts`` out."""
@@ -1406,6 +1405,18 @@ def _trace_logged(point, interval, p, tree, o, d, tmin, tmax, settings, rows, co
         best[f] = hit[f]
     for f in range(COUNT_FIELDS):
         counts[f] = cnt[f]
+
+
+#: :func:`_trace_logged_ray` compiled, on first use: a second specialisation of the whole
+#: tracer (the logging one), which would double the cold compile of every first run if
+#: it were compiled at import as :func:`_trace` is.
+_logged_kernel: list = []
+
+
+def _trace_logged(*args):
+    if not _logged_kernel:
+        _logged_kernel.append(njit_first_class(_LOGGED_SIG, **_JIT)(_trace_logged_ray))
+    _logged_kernel[0](*args)
 
 
 def trace_logged(tree, kernels, origin, direction, tmin=0.0, tmax=math.inf, options=None,
