@@ -335,7 +335,7 @@ def _newton(point, p, ray, u, v, t, u_lo, u_hi, v_lo, v_hi, max_iter, tol, out, 
     worse = 0
     pinned = 0
     # the last point where s and its derivatives were finite (first: the part's centre)
-    pu, pv, pt = 0.5 * u_lo + 0.5 * u_hi, 0.5 * v_lo + 0.5 * v_hi, t
+    pu, pv, pt = midpoint(u_lo, u_hi), midpoint(v_lo, v_hi), t
     for it in range(max_iter + 1):
         q = point(u, v, p)
         # a step (or the start) outside the set where the formulas are defined: halve it
@@ -537,8 +537,8 @@ def _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, centre, s_u, s_v, frame
     o0, o1, o2, d0, d1, d2, tmin = ray.o0, ray.o1, ray.o2, ray.d0, ray.d1, ray.d2, ray.tmin
     sub, rec, trial, best, counts, log = (scratch.sub, scratch.rec, scratch.trial,
                                           scratch.best, scratch.counts, scratch.log)
-    u0 = 0.5 * u_lo + 0.5 * u_hi
-    v0 = 0.5 * v_lo + 0.5 * v_hi
+    u0 = midpoint(u_lo, u_hi)
+    v0 = midpoint(v_lo, v_hi)
     spent = counts[RETRIES]
     top = _push_quarters(scratch, 0, u_lo, u_hi, v_lo, v_hi, 1.0, centre, s_u, s_v, frame,
                          u0, v0, ray, best_t)
@@ -566,8 +566,8 @@ def _retry(kernels, ray, best_t, u_lo, u_hi, v_lo, v_hi, centre, s_u, s_v, frame
         s0 = rec[enc.P0:enc.P0 + 3]
         # the ray against the sub-part's own enclosure in the ray's frame: its mean value form,
         # then its interval box (tighter on large parts)
-        a_c = 0.5 * a_lo + 0.5 * a_hi
-        c_c = 0.5 * c_lo + 0.5 * c_hi
+        a_c = midpoint(a_lo, a_hi)
+        c_c = midpoint(c_lo, c_hi)
         if not (flags & enc.FLAG_UNDEFINED) and \
                 ray_entry(s0_i, su_i, sv_i, a_c, c_c, a_lo, a_hi, c_lo, c_hi, o0, o1, o2, d0,
                           d1, d2, tmin, best_t, frame) == math.inf:
@@ -657,8 +657,8 @@ def _leaf(kernels, tree, i, t_in, t_out, ray, best_t, settings, scratch):
     # the slab test did (0.01 leaves per hit ray on the torus, for 1.3 entered) and is
     # skipped; where the node kept its axis box (directions = I) the leaf's parallelogram in
     # the ray's frame is the tighter test.
-    u0 = 0.5 * u_lo + 0.5 * u_hi
-    v0 = 0.5 * v_lo + 0.5 * v_hi
+    u0 = midpoint(u_lo, u_hi)
+    v0 = midpoint(v_lo, v_hi)
     lo_t = max(tmin, t_in)
     hi_t = t_out + 4.0 * _UNIT * abs(t_out) + TINY
     m = node.directions
@@ -1085,10 +1085,7 @@ def _trace_tile(kernels, tree, rays, settings, order, r0, r1, results, scratch):
         return
     for q in range(r0, r1):
         r = order[q]
-        for f in range(COUNT_FIELDS):
-            cnt[f] = 0
-        best[LOOSE], best[LOOSE + 1] = math.inf, -math.inf
-        best[LOOSE + 2], best[LOOSE + 3] = math.inf, -math.inf
+        _begin_ray(scratch)
         ray = Ray(origins[r, 0], origins[r, 1], origins[r, 2], directions[r, 0],
                   directions[r, 1], directions[r, 2], rays.tmin[r], rays.tmax[r])
         if listed >= 0:
@@ -1104,6 +1101,17 @@ def _trace_tile(kernels, tree, rays, settings, order, r0, r1, results, scratch):
         if cnt[UNSETTLED] > 0:
             for f in range(4):
                 results.loose[r, f] = best[LOOSE + f]
+
+
+@numba.njit(inline="always", **_HOT)
+def _begin_ray(scratch):
+    """A new ray in ``scratch``: its counters zero, the hull of its unsettled parts empty
+    (``(inf, -inf, inf, -inf)``)."""
+    cnt, best = scratch.counts, scratch.best
+    for f in range(COUNT_FIELDS):
+        cnt[f] = 0
+    best[LOOSE], best[LOOSE + 1] = math.inf, -math.inf
+    best[LOOSE + 2], best[LOOSE + 3] = math.inf, -math.inf
 
 
 @numba.njit(inline="always", **_HOT)
@@ -1237,15 +1245,12 @@ def trace(tree, kernels, origins, directions, tmin=0.0, tmax=math.inf, options=N
     hi[:] = tmax
     hits = np.empty((n, HIT_FIELDS))
     counts = np.empty((n, COUNT_FIELDS), np.int64)
-    p = tree.params if tree.params.size else np.zeros(1)
-    tol = np.array([options.newton_tolerance, tree.scale])
+    p = _params(tree)
     # tiles of nearby directions where the rays share an origin (each tile checks that
     # its own rays do; a sample decides whether to group them)
     order, starts = tiles_of(o, d, options.tiles)
     loose = np.empty((n, 4))
-    p = np.ascontiguousarray(p, dtype=np.float64)
-    settings = Settings(bool(any_hit), int(options.max_iterations), tol,
-                        int(options.retry_depth), float(options.slab_pad), bool(options.tiles))
+    settings = _settings(tree, options, any_hit)
     _interruptible(_trace, n, kernels.point, kernels.interval, p, tree.records,
                    Rays(o, d, lo, hi), settings, order, starts, Results(hits, counts, loose))
     if options.retry_depth > 0 and not any_hit:
@@ -1369,8 +1374,8 @@ def _interruptible(kernel, n, *args):
 
 
 def _settings(tree, options, any_hit: bool = False) -> Settings:
-    """:class:`Settings` of a trace of ``tree`` with ``options``, as :func:`trace` makes
-    them."""
+    """:class:`Settings` of a trace of ``tree`` with ``options`` (:func:`trace`,
+    :func:`trace_logged`)."""
     return Settings(bool(any_hit), int(options.max_iterations),
                     np.array([options.newton_tolerance, tree.scale]), int(options.retry_depth),
                     float(options.slab_pad), bool(options.tiles))
@@ -1395,10 +1400,7 @@ def _trace_logged_ray(point, interval, p, tree, o, d, tmin, tmax, settings, rows
     the hull of its unsettled parts) and ``counts`` out."""
     scratch = _scratch_logging(STACK, log_.Log(rows, count))
     cnt, hit = scratch.counts, scratch.best
-    for f in range(COUNT_FIELDS):
-        cnt[f] = 0
-    hit[LOOSE], hit[LOOSE + 1] = math.inf, -math.inf
-    hit[LOOSE + 2], hit[LOOSE + 3] = math.inf, -math.inf
+    _begin_ray(scratch)
     ray = Ray(o[0], o[1], o[2], d[0], d[1], d[2], tmin, tmax)
     trace_one(SurfaceKernels(point, interval, p), tree, ray, settings, scratch)
     for f in range(BEST_FIELDS):

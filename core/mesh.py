@@ -53,7 +53,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import types
 
-from .codegen import INTERVAL_FN, njit_first_class
+from .codegen import INTERVAL_FLAG, INTERVAL_FN, INTERVAL_OUTPUTS, njit_first_class
 
 #: Cells are dyadic: the normalised coordinates of their corners are integers over 2**LEVELS.
 LEVELS = 52
@@ -74,7 +74,7 @@ SEAM_MAPS = ("t", "1-t", "t+1/2", "1/2-t")
 def _enclose_cells(interval, boxes, p, out):
     for k in range(boxes.shape[0]):
         r = interval(boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3], p)
-        for j in range(19):
+        for j in range(INTERVAL_OUTPUTS):
             out[k, j] = r[j]
 
 
@@ -100,7 +100,7 @@ def error_bound(r: np.ndarray, wu: np.ndarray, wv: np.ndarray):
     >>> error_bound(r, np.array([0.5]), np.array([1.0]))[0].tolist()
     [0.5000000000005]
     """
-    b = r[:, :18].reshape(-1, 3, 3, 2)
+    b = r[:, :INTERVAL_FLAG].reshape(-1, 3, 3, 2)       # codegen's order of the bounds
     with np.errstate(invalid="ignore", over="ignore"):
         rad = 0.5 * (b[..., 1] - b[..., 0])                   # (n, 3 components, 3)
         cu = rad[:, :, 1] * wu[:, None]
@@ -108,7 +108,7 @@ def error_bound(r: np.ndarray, wu: np.ndarray, wv: np.ndarray):
         bound = np.linalg.norm(cu + cv, axis=1) * _MARGIN
         share_u = np.linalg.norm(cu, axis=1)
         share_v = np.linalg.norm(cv, axis=1)
-    bad = (r[:, 18] != 0) | ~np.isfinite(bound)
+    bad = (r[:, INTERVAL_FLAG] != 0) | ~np.isfinite(bound)
     bound[bad] = np.inf
     return bound, share_u, share_v
 
@@ -205,7 +205,7 @@ def adaptive_cells(surface, max_error: float, params=None, tree=None,
         boxes[:, 1] = coordinates(u0, u1, active[:, 1])
         boxes[:, 2] = coordinates(v0, v1, active[:, 2])
         boxes[:, 3] = coordinates(v0, v1, active[:, 3])
-        r = np.empty((len(active), 19))
+        r = np.empty((len(active), INTERVAL_OUTPUTS))
         _enclose_cells(k.interval, np.ascontiguousarray(boxes), p, r)
         bound, share_u, share_v = error_bound(r, boxes[:, 1] - boxes[:, 0],
                                               boxes[:, 3] - boxes[:, 2])

@@ -283,7 +283,7 @@ def _shade(prep: Prepared, o, d, t, uv, nrm, idx, pixel, per_pixel, counter, dep
     length = row_norms(nn)
     good = length > 0
     nn[good] /= length[good, None]
-    nn[~good] = -dh[~good]                     # a degenerate normal: face the ray
+    nn[~good] = -dh[~good]                       # a degenerate normal: face the ray
     back = np.einsum("ij,ij->i", nn, dh) > 0
     nn[back] *= -1.0
     ph = pixel[h]
